@@ -1,0 +1,258 @@
+"""Body: `apply` against MuJoCo's own compiler, physics sanity, sensors, actuators, timestep."""
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from mujoco import mjx
+
+from tangojax import body
+
+# Every float field that depends on the body; apply must reproduce the compiler on all of them.
+BODY_FIELDS = (
+    "body_mass", "body_inertia", "body_ipos", "body_iquat", "body_pos", "body_quat",
+    "body_subtreemass", "body_invweight0", "dof_invweight0", "dof_M0", "actuator_acc0",
+    "geom_pos", "geom_quat", "geom_size", "geom_rbound", "geom_aabb", "jnt_pos", "qpos0",
+)  # fmt: skip
+# Discrete fields the compiler derives from values; they must not change with the body.
+DISCRETE_FIELDS = ("body_sameframe", "geom_sameframe", "body_simple", "dof_simplenum")
+
+
+def compiled(params):
+    return mujoco.MjModel.from_xml_string(body.to_mjcf(params))
+
+
+@pytest.fixture(scope="module")
+def apply_jit():
+    return jax.jit(body.apply)
+
+
+@pytest.fixture(scope="module")
+def random_bodies():
+    keys = jax.random.split(jax.random.PRNGKey(7), 5)
+    corners = [body.from_genes(jnp.zeros(body.NUM_GENES)), body.from_genes(jnp.ones(body.NUM_GENES))]
+    return [body.nominal()] + corners + [body.sample(k) for k in keys]
+
+
+def test_nominal_body_matches_paper():
+    p = body.nominal()
+    assert float(p.total_mass_kg()) == pytest.approx(42.0, abs=1e-3)
+    assert float(p.waist_mass_kg + p.torso_mass_kg) == pytest.approx(32.0, abs=1e-3)
+    assert float(p.waist_radius_m) == pytest.approx(float(p.leg_length_m) / 3)
+    assert float(p.torso_length_m) == pytest.approx(2 * float(p.leg_length_m) + float(p.leg_length_m) / 6)
+    m = body.base_mj_model()
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    top = d.geom_xpos[2, 2] + m.geom_size[2, 1] + m.geom_size[2, 0]
+    assert 0.9 < top < 1.2, f"nominal height {top:.3f} m is not about 1 m"
+    assert m.nq == body.NQ and m.nu == 6 and m.nv == 9
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.floats(0.0, 1.0), min_size=body.NUM_GENES, max_size=body.NUM_GENES))
+def test_mass_ordering_by_construction(genes):
+    p = body.from_genes(jnp.asarray(genes))
+    assert float(p.foot_mass_kg) < float(p.shank_mass_kg) < float(p.thigh_mass_kg)
+    for name, lo, hi, _, _ in body.GENE_TABLE:
+        if hasattr(p, name):
+            assert lo - 1e-6 <= float(getattr(p, name)) <= hi + 1e-6
+
+
+def test_apply_matches_compiler(base_model, apply_jit, random_bodies):
+    for p in random_bodies:
+        ref_mj = compiled(p)
+        ref = mjx.put_model(ref_mj)
+        got = apply_jit(base_model, p)
+        for f in BODY_FIELDS:
+            a, b = np.asarray(getattr(got, f)), np.asarray(getattr(ref, f))
+            np.testing.assert_allclose(a, b, rtol=2e-5, atol=1e-6, err_msg=f)
+        for f in DISCRETE_FIELDS:
+            np.testing.assert_array_equal(getattr(base_model, f), getattr(ref_mj, f), err_msg=f)
+        np.testing.assert_allclose(got.stat.meaninertia, ref_mj.stat.meaninertia, rtol=2e-5)
+        np.testing.assert_allclose(got.stat.meanmass, ref_mj.stat.meanmass, rtol=2e-5)
+
+
+def test_apply_covers_every_field_that_changes(base_model, apply_jit, random_bodies):
+    """Any MJX model array that differs between two compiled bodies must be one apply sets."""
+    a, b = compiled(random_bodies[1]), compiled(random_bodies[2])
+    changed = set()
+    mjx_fields = {f.name for f in base_model.fields()}
+    for name in sorted(mjx_fields & set(dir(a))):
+        va, vb = getattr(a, name, None), getattr(b, name, None)
+        if isinstance(va, np.ndarray) and va.shape == np.shape(vb) and not np.array_equal(va, vb):
+            changed.add(name)
+    # stat.* extent/center and dof_length only feed visualisation and the Python viewer
+    allowed = set(BODY_FIELDS) | {"dof_length"}
+    assert changed <= allowed, f"apply does not set {sorted(changed - allowed)}"
+
+
+def test_mass_matrix_matches_at_random_poses(base_model, apply_jit, random_bodies):
+    rng = np.random.default_rng(0)
+
+    @jax.jit
+    def mass_matrix(m, qpos):
+        d = mjx.make_data(m).replace(qpos=qpos)
+        d = mjx.kinematics(m, d)
+        d = mjx.com_pos(m, d)
+        d = mjx.crb(m, d)
+        return mjx._src.support.full_m(m, d)
+
+    for p in random_bodies[:4]:
+        ref = compiled(p)
+        got_m = apply_jit(base_model, p)
+        for _ in range(3):
+            q = np.concatenate([rng.normal(0, 0.2, 2), rng.uniform(-0.5, 0.5, 7)])
+            q[4] = q[7] = abs(q[4])
+            d = mujoco.MjData(ref)
+            d.qpos[:] = q
+            mujoco.mj_forward(ref, d)
+            dense = np.zeros((ref.nv, ref.nv))
+            mujoco.mj_fullM(ref, d, dense)
+            np.testing.assert_allclose(mass_matrix(got_m, jnp.asarray(q, jnp.float32)), dense,
+                                       rtol=1e-4, atol=1e-5)  # fmt: skip
+
+
+def test_trajectory_matches_compiled_model(base_model, apply_jit, random_bodies, roll_fn):
+    p = random_bodies[3]
+    ref = mjx.put_model(compiled(p))
+    got = apply_jit(base_model, p)
+    t = np.arange(100) * body.TIMESTEP_S
+    ctrl = jnp.asarray(np.stack([np.sin(3 * t + k) * 8.0 for k in range(6)], 1), jnp.float32)
+    _, (qa, _, fa) = roll_fn(got, mjx.make_data(got), ctrl)
+    _, (qb, _, fb) = roll_fn(ref, mjx.make_data(ref), ctrl)
+    np.testing.assert_allclose(qa, qb, atol=1e-4)
+    np.testing.assert_allclose(fa, fb, atol=1e-2 * float(p.total_mass_kg()) * 9.81)
+    # and against native MuJoCo (float64 CPU), looser: float32 vs float64 over 1 s
+    m = compiled(p)
+    d = mujoco.MjData(m)
+    native = []
+    for u in np.asarray(ctrl):
+        d.ctrl[:] = u
+        mujoco.mj_step(m, d)
+        native.append(d.qpos.copy())
+    err = np.abs(np.asarray(qa) - np.array(native)).max(axis=1)
+    print("max |MJX - native MuJoCo| qpos error at 0.1/0.25/0.5 s:", err[[19, 49, 99]])
+    assert err[49] < 1e-2 and err[99] < 5e-2
+
+
+def test_vmap_over_64_bodies(base_model, roll_fn):
+    keys = jax.random.split(jax.random.PRNGKey(3), 64)
+    params = jax.vmap(body.sample)(keys)
+    models = jax.vmap(body.apply, in_axes=(None, 0))(base_model, params)
+    assert models.body_mass.shape == (64, 8)
+    axes = jax.tree.map(lambda x: 0 if getattr(x, "ndim", 0) and x.shape[:1] == (64,) else None,
+                        models)  # fmt: skip
+    batched = jax.jit(jax.vmap(lambda m: roll_fn(m, mjx.make_data(m), jnp.zeros((30, 6)))[1][0],
+                               in_axes=(axes,)))  # fmt: skip
+    q = np.asarray(batched(models))
+    assert q.shape == (64, 30, 9) and np.all(np.isfinite(q))
+    finals = q[:, -1]
+    assert len({tuple(np.round(r, 6)) for r in finals}) == 64, "bodies should differ"
+    # a second batch of different bodies reuses the compiled function
+    n_cache = batched._cache_size()
+    params2 = jax.vmap(body.sample)(jax.random.split(jax.random.PRNGKey(4), 64))
+    batched(jax.vmap(body.apply, in_axes=(None, 0))(base_model, params2))
+    assert batched._cache_size() == n_cache
+
+
+def test_sensor_signs(base_model):
+    m = base_model
+    d = mjx.make_data(m)
+    q = np.zeros(9, np.float32)
+    q[2] = 0.2  # torso pitched forward
+    q[3] = 0.3  # left hip flexed
+    v = np.zeros(9, np.float32)
+    v[2], v[0] = 0.5, 0.25
+    d = jax.jit(mjx.forward)(m, d.replace(qpos=jnp.asarray(q), qvel=jnp.asarray(v)))
+    s = jax.jit(body.read_sensors)(m, d)
+    assert float(s.pitch_rad) == pytest.approx(0.2) and float(s.pitch_rate_rad_s) == pytest.approx(0.5)
+    assert float(s.torso_vel_x_m_s) == pytest.approx(0.25)
+    # pitch forward moves the torso's top forward (+x) and the legs back; hip flexion moves the
+    # left knee forward of the right one, by L·(sin(0.3 − 0.2) + sin(0.2))
+    assert float(d.geom_xpos[2, 0]) > 0 and float(d.xpos[6, 0]) < 0
+    L = float(body.nominal().leg_length_m)
+    gap = float(d.xpos[3, 0] - d.xpos[6, 0])
+    assert gap == pytest.approx(L * (np.sin(0.1) + np.sin(0.2)), rel=1e-4)
+    assert float(s.hip_height_m) == pytest.approx(float(body.nominal().standing_hip_height_m()), abs=1e-5)
+
+
+def test_foot_pressure_loaded_vs_lifted(base_model, roll_fn):
+    m = base_model
+    weight = float(body.nominal().total_mass_kg()) * 9.81
+    # unactuated, the body stands for ~0.3 s before it topples: read the feet at 0.1 s
+    zeros = jnp.zeros((100, 6))  # one length for every call: one compile
+    d, (_, _, ff) = roll_fn(m, mjx.make_data(m), zeros)
+    ff = np.asarray(ff)
+    assert ff[20].sum() == pytest.approx(weight, rel=0.15)
+    assert abs(ff[20, 0] - ff[20, 1]) < 0.05 * weight  # symmetric stance
+    lifted = mjx.make_data(m).replace(qpos=jnp.zeros(9).at[1].set(0.2))
+    _, (_, _, ff2) = roll_fn(m, lifted, zeros)
+    np.testing.assert_allclose(np.asarray(ff2)[:20], 0.0, atol=1e-6)  # still falling
+    # left foot lifted by flexing its hip and knee: only the right foot is loaded
+    q = jnp.zeros(9).at[3].set(0.4).at[4].set(0.8)
+    _, (_, _, ff3) = roll_fn(m, mjx.make_data(m).replace(qpos=q), zeros)
+    ff3 = np.asarray(ff3)[2]
+    assert ff3[0] == 0.0 and ff3[1] > 0.5 * weight
+
+
+def test_actuator_clips_at_max_torque(base_model):
+    m = base_model
+    qvel = jnp.zeros(9)
+    v_des = jnp.array([[10.0, -10.0, 0.001], [0.0, 1.0, -1.0]])
+    cap = jnp.array([[5.0, 7.0, 100.0], [3.0, 0.0, 2.0]])
+    tau = np.asarray(body.actuator_torque(m, qvel, v_des, cap)).reshape(2, 3)
+    assert tau[0, 0] == pytest.approx(5.0) and tau[0, 1] == pytest.approx(-7.0)
+    assert tau[0, 2] == pytest.approx(body.SERVO_GAIN_NMS[2] * 0.001, rel=1e-5)  # servo law
+    assert tau[1, 0] == 0.0 and tau[1, 1] == 0.0  # zero velocity error; zero cap
+    assert tau[1, 2] == pytest.approx(-2.0)
+    # "If torque was not specified it became the magnitude of the desired velocity"
+    tau2 = body.actuator_torque(m, qvel, v_des, jnp.abs(v_des))
+    assert np.all(np.abs(np.asarray(tau2)) <= np.abs(np.asarray(v_des)).ravel() + 1e-6)
+
+
+def test_implicit_servo_step(base_model):
+    """`body.step`: saturated joints get exactly ±cap; unsaturated ones track v_desired stably."""
+    m = base_model
+    d = mjx.make_data(m).replace(qpos=jnp.zeros(9).at[1].set(0.3))  # in the air: no contacts
+    v_des = jnp.array([[2.0, 0.5, -3.0], [-1.0, 0.0, 1.0]])
+    cap = jnp.array([[5.0, 200.0, 1000.0], [1000.0, 0.0, 1000.0]])
+
+    @jax.jit
+    def run(d):
+        def f(d, _):
+            d, tau = body.step(m, d, v_des, cap)
+            return d, (tau, d.qvel)
+
+        return jax.lax.scan(f, d, None, length=40)[1]
+
+    tau, qvel = (np.asarray(a) for a in run(d))
+    assert np.all(np.isfinite(qvel)) and np.abs(qvel).max() < 20
+    assert tau[0, 0] == pytest.approx(5.0)  # hip_l saturated from rest: exactly the cap
+    assert np.all(tau[:, 4] == 0.0)  # zero cap: passive knee, no torque at all
+    vel = qvel[-1, 3:9]
+    for j in (2, 3, 5):  # free-swinging ankle/hip with a high cap reach their target speed
+        assert vel[j] == pytest.approx(float(v_des.reshape(6)[j]), abs=0.25)
+
+
+def test_timestep_accuracy(base_model):
+    """Passive standing then falling: 5 ms stays within tolerance of a 4× finer timestep."""
+    m = base_model
+
+    def passive(m, n, sub):
+        def f(d, _):
+            for _ in range(sub):
+                d = mjx.step(m, d)
+            return d, d.qpos
+
+        return jax.lax.scan(f, mjx.make_data(m), None, length=n)[1]
+
+    fine = m.replace(opt=m.opt.replace(timestep=body.TIMESTEP_S / 4))
+    n = int(1.2 / body.TIMESTEP_S)  # stands ~0.4 s, then topples: compare the first 1.2 s
+    qa = np.asarray(jax.jit(passive, static_argnums=(1, 2))(m, n, 1))
+    qb = np.asarray(jax.jit(passive, static_argnums=(1, 2))(fine, n, 4))
+    assert np.abs(qa[:, 2]).max() > 0.3, "the body should have started to fall"
+    assert np.abs(qa[:, 2] - qb[:, 2]).max() < 0.03  # pitch, rad
+    assert np.abs(qa[:, 1] - qb[:, 1]).max() < 0.01  # hip height, m
