@@ -163,8 +163,8 @@ def perturb(key: jax.Array, params: BodyParams, e: jax.Array) -> BodyParams:
 # --- Mass properties (shared by to_mjcf and apply, so both sides use one formula) -------------
 
 
-def _segment_props(xp, p: BodyParams):
-    """Masses, inertial positions and diagonal inertias of torso, thigh, shank, foot (xp: np|jnp)."""
+def _segment_props(p: BodyParams):
+    """(mass, inertial pos, diagonal inertia) of torso, thigh, shank, foot; numpy or jax leaves."""
     L = p.leg_length_m
     W = L / 3.0
     T = 2.0 * L + W / 2.0
@@ -190,7 +190,6 @@ def _segment_props(xp, p: BodyParams):
     f_perp = mf * lf**2 / 12.0
     foot = (mf, (foot_x, 0.0 * L, -ANKLE_HEIGHT_M + 0.0 * L),
             (0.5 * mf * FOOT_RADIUS_M**2, f_perp, f_perp))  # fmt: skip
-    del xp
     return torso, thigh, shank, foot
 
 
@@ -201,8 +200,15 @@ def _geom_layout(p: BodyParams):
     T = 2.0 * L + W / 2.0
     z = 0.0 * L
     lf = p.foot_length_m
-    foot = ((lf * (0.5 - HEEL_FRACTION), z, z - ANKLE_HEIGHT_M), (FOOT_RADIUS_M + z, lf / 2 - FOOT_RADIUS_M))
-    leg = [((z, z, -L / 2), (THIGH_RADIUS_M + z, L / 2)), ((z, z, -L / 2), (SHANK_RADIUS_M + z, L / 2)), foot]
+    foot = (
+        (lf * (0.5 - HEEL_FRACTION), z, z - ANKLE_HEIGHT_M),
+        (FOOT_RADIUS_M + z, lf / 2 - FOOT_RADIUS_M),
+    )
+    leg = [
+        ((z, z, -L / 2), (THIGH_RADIUS_M + z, L / 2)),
+        ((z, z, -L / 2), (SHANK_RADIUS_M + z, L / 2)),
+        foot,
+    ]
     return [((z, z, z), (W,)), ((z, z, T / 2), (TORSO_RADIUS_M + z, T / 2))] + leg + leg
 
 
@@ -216,7 +222,7 @@ def _f(x) -> str:
 def to_mjcf(params: BodyParams) -> str:
     """MJCF of one body; `mujoco.MjModel.from_xml_string` compiles it."""
     p = jax.tree.map(lambda a: np.asarray(a, np.float64), params)
-    torso, thigh, shank, foot = _segment_props(np, p)
+    torso, thigh, shank, foot = _segment_props(p)
     geoms = _geom_layout(p)
     L = float(p.leg_length_m)
 
@@ -282,13 +288,15 @@ def to_mjcf(params: BodyParams) -> str:
 @functools.lru_cache(maxsize=1)
 def base_mj_model() -> mujoco.MjModel:
     """The nominal body compiled by MuJoCo (host side; for native-MuJoCo baselines and tests)."""
-    return mujoco.MjModel.from_xml_string(to_mjcf(nominal()))
+    with jax.ensure_compile_time_eval():  # concrete even when first called inside a jit trace
+        return mujoco.MjModel.from_xml_string(to_mjcf(nominal()))
 
 
 @functools.lru_cache(maxsize=1)
 def base_model() -> mjx.Model:
     """The nominal body as an MJX model, built once."""
-    return mjx.put_model(base_mj_model())
+    with jax.ensure_compile_time_eval():
+        return mjx.put_model(base_mj_model())
 
 
 # --- apply ----------------------------------------------------------------------------------
@@ -312,9 +320,7 @@ def _derived_constants(m: mjx.Model) -> dict:
         dg = jnp.diagonal(A)
         return jnp.stack([dg[:3].sum() / 3.0, dg[3:].sum() / 3.0])
 
-    body_invweight0 = jnp.concatenate(
-        [jnp.zeros((1, 2)), jax.vmap(body_w)(jnp.arange(1, m.nbody))]
-    )
+    body_invweight0 = jnp.concatenate([jnp.zeros((1, 2)), jax.vmap(body_w)(jnp.arange(1, m.nbody))])
     # every actuator is a gear-1 motor on one hinge: acc0 = |M^-1 e_dof|
     act_dof = np.asarray(m.jnt_dofadr)[np.asarray(m.actuator_trnid)[:, 0]]
     acc0 = jnp.linalg.norm(Minv[:, act_dof], axis=0)
@@ -336,14 +342,12 @@ def apply(model: mjx.Model, params: BodyParams) -> mjx.Model:
     geom_aabb, stat.meaninertia, stat.meanmass).
     """
     f32 = jnp.float32
-    torso, thigh, shank, foot = _segment_props(jnp, params)
+    torso, thigh, shank, foot = _segment_props(params)
     segs = [torso, thigh, shank, foot, thigh, shank, foot]
     vec = lambda t: jnp.stack([jnp.asarray(v, f32) for v in t])  # noqa: E731
     body_mass = jnp.concatenate([jnp.zeros(1, f32), vec([s[0] for s in segs])])
     body_ipos = jnp.concatenate([jnp.zeros((1, 3), f32), jnp.stack([vec(s[1]) for s in segs])])
-    body_inertia = jnp.concatenate(
-        [jnp.zeros((1, 3), f32), jnp.stack([vec(s[2]) for s in segs])]
-    )
+    body_inertia = jnp.concatenate([jnp.zeros((1, 3), f32), jnp.stack([vec(s[2]) for s in segs])])
     L = jnp.asarray(params.leg_length_m, f32)
     z = jnp.zeros((), f32)
     down = jnp.stack([z, z, -L])
@@ -391,7 +395,7 @@ def apply(model: mjx.Model, params: BodyParams) -> mjx.Model:
 
 @struct.dataclass
 class Sensors:
-    """What the controller of §4 reads; leg axis 0 is (left, right), joint axis (hip, knee, ankle)."""
+    """What the controller of §4 reads; leg axis (left, right), joint axis (hip, knee, ankle)."""
 
     pitch_rad: jax.Array  # () torso pitch, + = leaning forward (gyroscope angle)
     pitch_rate_rad_s: jax.Array  # () gyroscope rate

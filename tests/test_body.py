@@ -33,7 +33,10 @@ def apply_jit():
 @pytest.fixture(scope="module")
 def random_bodies():
     keys = jax.random.split(jax.random.PRNGKey(7), 5)
-    corners = [body.from_genes(jnp.zeros(body.NUM_GENES)), body.from_genes(jnp.ones(body.NUM_GENES))]
+    corners = [
+        body.from_genes(jnp.zeros(body.NUM_GENES)),
+        body.from_genes(jnp.ones(body.NUM_GENES)),
+    ]
     return [body.nominal()] + corners + [body.sample(k) for k in keys]
 
 
@@ -42,7 +45,9 @@ def test_nominal_body_matches_paper():
     assert float(p.total_mass_kg()) == pytest.approx(42.0, abs=1e-3)
     assert float(p.waist_mass_kg + p.torso_mass_kg) == pytest.approx(32.0, abs=1e-3)
     assert float(p.waist_radius_m) == pytest.approx(float(p.leg_length_m) / 3)
-    assert float(p.torso_length_m) == pytest.approx(2 * float(p.leg_length_m) + float(p.leg_length_m) / 6)
+    assert float(p.torso_length_m) == pytest.approx(
+        2 * float(p.leg_length_m) + float(p.leg_length_m) / 6
+    )
     m = body.base_mj_model()
     d = mujoco.MjData(m)
     mujoco.mj_forward(m, d)
@@ -168,7 +173,9 @@ def test_sensor_signs(base_model):
     v[2], v[0] = 0.5, 0.25
     d = jax.jit(mjx.forward)(m, d.replace(qpos=jnp.asarray(q), qvel=jnp.asarray(v)))
     s = jax.jit(body.read_sensors)(m, d)
-    assert float(s.pitch_rad) == pytest.approx(0.2) and float(s.pitch_rate_rad_s) == pytest.approx(0.5)
+    assert float(s.pitch_rad) == pytest.approx(0.2) and float(s.pitch_rate_rad_s) == pytest.approx(
+        0.5
+    )
     assert float(s.torso_vel_x_m_s) == pytest.approx(0.25)
     # pitch forward moves the torso's top forward (+x) and the legs back; hip flexion moves the
     # left knee forward of the right one, by L·(sin(0.3 − 0.2) + sin(0.2))
@@ -176,7 +183,9 @@ def test_sensor_signs(base_model):
     L = float(body.nominal().leg_length_m)
     gap = float(d.xpos[3, 0] - d.xpos[6, 0])
     assert gap == pytest.approx(L * (np.sin(0.1) + np.sin(0.2)), rel=1e-4)
-    assert float(s.hip_height_m) == pytest.approx(float(body.nominal().standing_hip_height_m()), abs=1e-5)
+    assert float(s.hip_height_m) == pytest.approx(
+        float(body.nominal().standing_hip_height_m()), abs=1e-5
+    )
 
 
 def test_foot_pressure_loaded_vs_lifted(base_model, roll_fn):

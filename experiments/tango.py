@@ -1,0 +1,458 @@
+"""Evolve the tango biped (paper §5.1) with the island GA; resumable.
+
+    python experiments/tango.py --out runs/tango                  # paper settings, 800 gens
+    python experiments/tango.py --out runs/tango --resume         # continue after a stop
+    python experiments/tango.py --problem sphere --generations 50 --out /tmp/s   # smoke test
+
+Writes to --out: config.json, metrics.jsonl (one line per generation), checkpoints/,
+champion.npz (best genome + metadata). Every input is validated before anything is created;
+a bad one prints one line naming the flag and exits 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import shutil
+import sys
+import time
+from pathlib import Path
+
+try:
+    import tangojax  # noqa: F401
+except ImportError:  # running from a checkout without `pip install -e .`
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+PROG = "tango.py"
+
+# GAConfig field -> flag, so a refused resume names what the user typed.
+GA_FLAGS = {
+    "islands": "--islands",
+    "pop": "--pop",
+    "strategy": "--strategy",
+    "mutation_init": "--mutation",
+    "mutation_final": "--mutation-final",
+    "mutation_decay_generations": "--mutation-decay",
+    "mutation_schedule": "--mutation-schedule",
+    "crossover_prob": "--crossover",
+    "neighbourhood_radius": "--radius",
+    "tournament_size": "--tournament",
+    "local_elitism": "--no-elitism",
+    "migration_interval": "--migration-interval",
+    "migrants": "--migrants",
+    "es_std": "--es-std",
+    "es_lr": "--es-lr",
+}
+RUN_FLAGS = {"seed": "--seed", "problem": "--problem", "genes": "--genes", "num_genes": "--genes"}
+EVAL_FLAGS = {"trials": "--trials", "episode_seconds": "--episode-seconds"}
+
+
+class UsageError(Exception):
+    """One-line user error: printed as `tango.py: error: <message>`, exit 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # argparse prints usage + message; we want one line
+        raise UsageError(message)
+
+
+def _positive_int(s: str) -> int:
+    try:
+        v = int(s)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {s!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {s!r}")
+    return v
+
+
+def _nonneg_int(s: str) -> int:
+    try:
+        v = int(s)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {s!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {s!r}")
+    return v
+
+
+def _seed(s: str) -> int:
+    v = _nonneg_int(s)
+    if v >= 2**32:
+        raise argparse.ArgumentTypeError(f"must be < 2**32, got {s!r}")
+    return v
+
+
+def _float_in(lo: float, hi: float, lo_open: bool = False):
+    def parse(s: str) -> float:
+        try:
+            v = float(s)
+        except ValueError:
+            v = math.nan
+        ok = math.isfinite(v) and (v > lo if lo_open else v >= lo) and v <= hi
+        if not ok:
+            bound = f"{'>' if lo_open else '>='} {lo:g}" + (f" and <= {hi:g}" if hi < 1e300 else "")
+            raise argparse.ArgumentTypeError(f"must be a number {bound}, got {s!r}")
+        return v
+
+    return parse
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog=PROG, description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    a = p.add_argument
+    a(
+        "--problem",
+        choices=("biped", "sphere"),
+        default="biped",
+        help="biped: the paper's task (tangojax.fitness); sphere: quick GA check (default biped)",
+    )
+    a("--islands", type=_positive_int, default=2, help="GA islands (paper 2)")
+    a("--pop", type=_positive_int, default=50, help="individuals per island (paper 50)")
+    a(
+        "--generations",
+        type=_positive_int,
+        default=800,
+        help="total generations to reach (paper 800); may be raised on --resume",
+    )
+    a("--seed", type=_seed, default=0, help="PRNG seed: same seed, same run (default 0)")
+    a("--out", default="runs/tango", help="output folder (default runs/tango)")
+    a("--resume", action="store_true", help="continue from the latest checkpoint in --out")
+    a(
+        "--force",
+        action="store_true",
+        help="start afresh even if --out holds a run (deletes its metrics/checkpoints/champion)",
+    )
+    a(
+        "--trials",
+        type=_positive_int,
+        default=None,
+        help="biped: forward/backward push pairs averaged per evaluation (paper 10; "
+        "default: tangojax.fitness's)",
+    )
+    a(
+        "--episode-seconds",
+        type=_float_in(0.0, math.inf, lo_open=True),
+        default=None,
+        help="biped: simulated seconds per push trial (default: tangojax.fitness's)",
+    )
+    a("--genes", type=_positive_int, default=20, help="sphere: number of genes (default 20)")
+    a(
+        "--strategy",
+        default="paper",
+        help="'paper' (island GA, default) or an evosax 0.3 algorithm, e.g. SimpleGA, CMA_ES, "
+        "OpenES; run per island",
+    )
+    a(
+        "--init",
+        choices=("random", "handset"),
+        default="random",
+        help="biped: start from random genomes (paper, default) or from the hand-set genome "
+        "mutated once with --mutation",
+    )
+    a(
+        "--chunk",
+        type=_positive_int,
+        default=10,
+        help="generations per compiled lax.scan between host syncs (default 10)",
+    )
+    a(
+        "--checkpoint-every",
+        type=_positive_int,
+        default=50,
+        help="generations between checkpoints (default 50)",
+    )
+    a(
+        "--mutation",
+        type=_float_in(0.0, 1.0),
+        default=0.5,
+        help="initial mutation m: genes get U[-m/2, m/2] (paper 0.5)",
+    )
+    a(
+        "--mutation-final",
+        type=_float_in(0.0, 1.0),
+        default=0.01,
+        help="mutation floor reached after --mutation-decay generations (default 0.01)",
+    )
+    a(
+        "--mutation-decay",
+        type=_nonneg_int,
+        default=800,
+        help="generations over which m falls to --mutation-final (default 800)",
+    )
+    a(
+        "--mutation-schedule",
+        choices=("exponential", "linear", "constant"),
+        default="exponential",
+        help="shape of the mutation decay (default exponential)",
+    )
+    a(
+        "--crossover",
+        type=_float_in(0.0, 1.0),
+        default=0.5,
+        help="uniform crossover: per-gene chance of the second parent's gene (default 0.5)",
+    )
+    a(
+        "--radius",
+        type=_nonneg_int,
+        default=3,
+        help="ring neighbourhood radius for mating (default 3: 7 cells)",
+    )
+    a(
+        "--tournament",
+        type=_positive_int,
+        default=2,
+        help="local tournament size for parent selection (default 2)",
+    )
+    a("--no-elitism", action="store_true", help="do not keep each neighbourhood's best")
+    a(
+        "--migration-interval",
+        type=_positive_int,
+        default=10,
+        help="generations between migrations around the ring of islands (default 10)",
+    )
+    a(
+        "--migrants",
+        type=_nonneg_int,
+        default=1,
+        help="best individuals sent to the next island at each migration (default 1)",
+    )
+    a(
+        "--es-std",
+        type=_float_in(0.0, math.inf, lo_open=True),
+        default=0.1,
+        help="evosax strategies: initial/constant search std (default 0.1)",
+    )
+    a(
+        "--es-lr",
+        type=_float_in(0.0, math.inf, lo_open=True),
+        default=0.05,
+        help="evosax strategies with an optimizer: Adam learning rate (default 0.05)",
+    )
+    a(
+        "--compile-cache",
+        default=None,
+        metavar="DIR",
+        help="persistent XLA compilation cache folder: a --resume (or rerun) skips recompiling",
+    )
+    a("--no-progress", action="store_true", help="no progress bar (log lines only)")
+    return p
+
+
+def _ga_config(args):
+    from tangojax import ga
+
+    try:
+        return ga.GAConfig(
+            islands=args.islands,
+            pop=args.pop,
+            strategy=args.strategy,
+            mutation_init=args.mutation,
+            mutation_final=args.mutation_final,
+            mutation_decay_generations=args.mutation_decay,
+            mutation_schedule=args.mutation_schedule,
+            crossover_prob=args.crossover,
+            neighbourhood_radius=args.radius,
+            tournament_size=args.tournament,
+            local_elitism=not args.no_elitism,
+            migration_interval=args.migration_interval,
+            migrants=args.migrants,
+            es_std=args.es_std,
+            es_lr=args.es_lr,
+        )
+    except ValueError as e:
+        msg = str(e)
+        field = next((f for f in GA_FLAGS if msg.startswith(f + " ")), None)
+        flag = GA_FLAGS.get(field, "--strategy" if "strateg" in msg else "--pop")
+        raise UsageError(f"argument {flag}: {msg}") from None
+
+
+def _problem(args):
+    """-> (fitness_fn, num_genes, run_meta, eval_dict or None)."""
+    from tangojax import problems
+
+    meta = {"seed": args.seed, "problem": args.problem, "init": args.init}
+    if args.problem == "sphere":
+        if args.init != "random":
+            raise UsageError("argument --init: only applies to --problem biped")
+        for flag, v in (("--trials", args.trials), ("--episode-seconds", args.episode_seconds)):
+            if v is not None:
+                raise UsageError(f"argument {flag}: only applies to --problem biped")
+        meta["genes"] = args.genes
+        return problems.sphere(args.genes), args.genes, meta, None
+    try:
+        eval_cfg = problems.biped_eval_config(
+            trials=args.trials, episode_seconds=args.episode_seconds
+        )
+        fitness_fn = problems.biped(eval_cfg)
+        num_genes = problems.biped_num_genes()
+    except ImportError as e:
+        raise UsageError(f"argument --problem: {e}") from None
+    except (TypeError, ValueError) as e:
+        raise UsageError(f"argument --trials/--episode-seconds: {e}") from None
+    eval_dict = problems.eval_config_dict(eval_cfg)
+    meta["num_genes"] = num_genes
+    meta.update({f"eval.{k}": v for k, v in eval_dict.items()})
+    return fitness_fn, num_genes, meta, eval_dict
+
+
+def _flag_for(field: str | None) -> str:
+    if field is None:
+        return "--resume"
+    if field.startswith("eval."):
+        return EVAL_FLAGS.get(field[5:], "--problem")
+    return GA_FLAGS.get(field) or RUN_FLAGS.get(field) or "--resume"
+
+
+def _check_out(args, cfg, run_meta, num_genes) -> None:
+    from tangojax import checkpoint, evolve
+
+    out = Path(args.out)
+    ckpt = out / evolve.CHECKPOINT_DIR
+    if args.compile_cache is not None and Path(args.compile_cache).is_file():
+        raise UsageError(f"argument --compile-cache: {args.compile_cache} is a file")
+    if args.resume:
+        if args.force:
+            raise UsageError("argument --force: not allowed with --resume")
+        try:
+            info = checkpoint.check_compatible(ckpt, cfg, expect=run_meta, num_genes=num_genes)
+        except checkpoint.CheckpointError as e:
+            if e.field is None:
+                raise UsageError(f"argument --resume: {e}") from None
+            raise UsageError(
+                f"argument {_flag_for(e.field)}: {e}; use the original value or a new --out"
+            ) from None
+        if args.generations < info["step"]:
+            raise UsageError(
+                f"argument --generations: {args.generations} is below the checkpoint's "
+                f"generation {info['step']}"
+            )
+    elif out.exists() and not out.is_dir():
+        raise UsageError(f"argument --out: {out} exists and is not a folder")
+    elif not args.force:
+        used = [
+            n
+            for n in ("config.json", evolve.METRICS_FILE, evolve.CHECKPOINT_DIR)
+            if (out / n).exists()
+        ]
+        if used:
+            raise UsageError(
+                f"argument --out: {out} already holds a run ({', '.join(used)}); "
+                "pass --resume to continue it or --force to start over"
+            )
+
+
+def _prepare_out(args) -> Path:
+    from tangojax import evolve
+
+    out = Path(args.out)
+    if args.force and not args.resume:
+        for name in (evolve.METRICS_FILE, evolve.CHAMPION_FILE, "config.json"):
+            (out / name).unlink(missing_ok=True)
+        shutil.rmtree(out / evolve.CHECKPOINT_DIR, ignore_errors=True)
+    out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    try:
+        args = build_parser().parse_args(argv)
+        cfg = _ga_config(args)
+        fitness_fn, num_genes, run_meta, eval_dict = _problem(args)
+        _check_out(args, cfg, run_meta, num_genes)
+    except UsageError as e:
+        print(f"{PROG}: error: {e}", file=sys.stderr)
+        return 2
+
+    import dataclasses
+
+    import jax
+
+    from tangojax import evolve
+
+    out = _prepare_out(args)
+    if args.compile_cache is not None:
+        jax.config.update("jax_compilation_cache_dir", str(Path(args.compile_cache).absolute()))
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
+    config = {
+        "argv": sys.argv[1:] if argv is None else list(argv),
+        "ga": dataclasses.asdict(cfg),
+        "run": run_meta,
+        "eval": eval_dict,
+        "num_genes": num_genes,
+        "generations": args.generations,
+        "chunk": args.chunk,
+        "checkpoint_every": args.checkpoint_every,
+        "backend": jax.default_backend(),
+        "jax_version": jax.__version__,
+        "written": time.strftime("%Y-%m-%dT%H:%M:%S"),
+    }
+    (out / "config.json").write_text(json.dumps(config, indent=2) + "\n")
+
+    n_eval = cfg.islands * cfg.pop
+    print(
+        f"{args.problem}: {cfg.islands} islands x {cfg.pop} = {n_eval} per generation, "
+        f"{num_genes} genes, strategy {cfg.strategy}, {args.generations} generations -> {out}",
+        flush=True,
+    )
+    if jax.default_backend() == "cpu":
+        hint = "hint: running on CPU; a GPU (jax[cuda12]) is far faster"
+        if args.problem == "biped":
+            hint += ", or lower --trials / --episode-seconds / --pop for a quicker look"
+        print(hint, flush=True)
+
+    champion_meta = {
+        "problem": args.problem,
+        "num_genes": num_genes,
+        "islands": cfg.islands,
+        "pop": cfg.pop,
+    }
+    if eval_dict is not None:
+        champion_meta["eval_config_json"] = json.dumps(eval_dict)
+        for k, v in eval_dict.items():
+            champion_meta[f"eval_{k}"] = v
+    try:
+        result = _run(args, cfg, fitness_fn, num_genes, out, run_meta, champion_meta)
+    except KeyboardInterrupt:  # a second Ctrl-C: abort without saving this chunk
+        print(f"{PROG}: aborted; the last checkpoint in {out} is intact", file=sys.stderr)
+        return 130
+    s = result.state
+    print(
+        f"best fitness {float(s.best_fitness):.6g} (generation {int(s.best_generation)}); "
+        f"champion -> {out / evolve.CHAMPION_FILE}",
+        flush=True,
+    )
+    return 0
+
+
+def _run(args, cfg, fitness_fn, num_genes, out, run_meta, champion_meta):
+    from tangojax import evolve
+
+    return evolve.run(
+        cfg,
+        fitness_fn,
+        num_genes,
+        out_dir=out,
+        generations=args.generations,
+        seed=args.seed,
+        chunk=args.chunk,
+        checkpoint_every=args.checkpoint_every,
+        resume=args.resume,
+        run_meta=run_meta,
+        champion_meta=champion_meta,
+        progress=not args.no_progress,
+        seed_genome=_seed_genome(args),
+    )
+
+
+def _seed_genome(args):
+    if args.init == "random":
+        return None
+    from tangojax import genome
+
+    return genome.handset()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,42 @@
+"""Command-line plumbing: argument types that refuse bad input in one line naming the flag."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse that prints ONE line (no usage block) and exits 2 on bad input."""
+
+    def error(self, message):  # noqa: D102
+        sys.stderr.write(f"{self.prog}: error: {message}\n")
+        raise SystemExit(2)
+
+
+def fail(prog: str, message: str, code: int = 2):
+    sys.stderr.write(f"{prog}: error: {message}\n")
+    raise SystemExit(code)
+
+
+def _number(kind, test, what):
+    def parse(text):
+        try:
+            v = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        if isinstance(v, float) and not math.isfinite(v):
+            raise argparse.ArgumentTypeError(f"{text!r} is not finite")
+        if not test(v):
+            raise argparse.ArgumentTypeError(f"{text!r} must be {what}")
+        return v
+
+    return parse
+
+
+positive_float = _number(float, lambda v: v > 0, "> 0")
+nonneg_float = _number(float, lambda v: v >= 0, "≥ 0")
+any_float = _number(float, lambda v: True, "a number")
+positive_int = _number(int, lambda v: v > 0, "a whole number > 0")
+nonneg_int = _number(int, lambda v: v >= 0, "a whole number ≥ 0")

@@ -1,0 +1,111 @@
+"""Fitness of §5.1, equation (2), for whole populations in one jitted, vmapped call.
+
+Higher is better. One evaluation of n genomes runs n × trials × 2 pushed walks (forward and
+backward) as ONE flat vmap axis over `sim.rollout`; per individual and trial the worse direction
+counts, and trials are averaged (§5.1 steps 4–5). Within a generation every individual meets the
+same trials (common random numbers: same target speeds and noise keys), so selection compares
+bodies and controllers, not luck.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+
+from tangojax import sim
+
+NUM_GENES = sim.NUM_GENES
+
+
+@dataclasses.dataclass(frozen=True)
+class EvalConfig:
+    """Static evaluation settings (hashable)."""
+
+    trials: int = 10  # repeats of the forward/backward pair (paper: 10)
+    episode_seconds: float = 10.0
+    min_speed_m_s: float = 0.1  # desired speeds are drawn uniformly from [min, max]
+    max_speed_m_s: float = 0.3
+    internal_noise: float = 0.0  # e of equation (3) during evolution (fraction)
+    external_noise: float = 0.0  # e of equation (4) during evolution (fraction)
+
+    def sim_config(self) -> sim.SimConfig:
+        return sim.SimConfig(seconds=self.episode_seconds)
+
+    def validate(self) -> None:
+        """Raise ValueError naming the offending field."""
+        if self.trials < 1:
+            raise ValueError(f"trials must be ≥ 1, got {self.trials}")
+        if not self.episode_seconds > 0:
+            raise ValueError(f"episode_seconds must be > 0, got {self.episode_seconds}")
+        if not 0 <= self.min_speed_m_s <= self.max_speed_m_s:
+            raise ValueError("min_speed_m_s must be ≥ 0 and ≤ max_speed_m_s")
+        if self.internal_noise < 0 or self.external_noise < 0:
+            raise ValueError("noise levels must be ≥ 0")
+
+
+def fitness_from_result(r: sim.Result) -> jax.Array:
+    """Equation (2): t · 1/(1+p) · 1/(1+z) · 1/(1+x) · 1/(1+f); 0 for a diverged walk."""
+    f = (
+        r.seconds_walked
+        / (1.0 + r.mean_torque_nm)
+        / (1.0 + r.mean_abs_hip_acc_z_m_s2)
+        / (1.0 + r.mean_abs_pitch_rad)
+        / (1.0 + r.mean_push_force_n)
+    )
+    return jnp.where(r.diverged | ~jnp.isfinite(f), 0.0, f)
+
+
+def trial_scenarios(key: jax.Array, genomes: jax.Array, cfg: EvalConfig) -> sim.Scenario:
+    """Flat (n · trials · 2) scenarios: index ((i · trials) + t) · 2 + direction (0 fwd, 1 bwd)."""
+    n = genomes.shape[0]
+    k_speed, k_run = jax.random.split(key)
+    speeds = jax.random.uniform(
+        k_speed, (cfg.trials, 2), minval=cfg.min_speed_m_s, maxval=cfg.max_speed_m_s
+    )
+    target = speeds * jnp.array([1.0, -1.0])  # (trials, 2), signed
+    keys = jax.random.split(k_run, (cfg.trials, 2))  # raw or typed keys alike
+    rep = lambda a: jnp.broadcast_to(a, (n,) + a.shape).reshape((-1,) + a.shape[2:])  # noqa: E731
+    flat_genes = jnp.repeat(genomes.astype(jnp.float32), cfg.trials * 2, axis=0)
+    m = flat_genes.shape[0]
+    full = lambda v: jnp.full((m,), v, jnp.float32)  # noqa: E731
+    return sim.Scenario(
+        genes=flat_genes,
+        key=rep(keys),
+        target_velocity_m_s=rep(target),
+        internal_noise=full(cfg.internal_noise),
+        external_noise=full(cfg.external_noise),
+        load_kg=full(0.0),
+        duration_s=full(cfg.episode_seconds),
+    )
+
+
+def make_evaluate(cfg: EvalConfig, base_model=None):
+    """`evaluate(key, genomes (n, NUM_GENES)) -> (fitness (n,), Result (n, trials, 2))`, jitted."""
+    cfg.validate()
+    scfg = cfg.sim_config()
+    from tangojax import body  # late: base model built on first use
+
+    m = body.base_model() if base_model is None else base_model
+
+    @jax.jit
+    def evaluate(key, genomes):
+        sc = trial_scenarios(key, genomes, cfg)
+        res, _ = jax.vmap(lambda s: sim.rollout(m, s, scfg))(sc)
+        res = jax.tree.map(lambda a: a.reshape((genomes.shape[0], cfg.trials, 2)), res)
+        per_dir = fitness_from_result(res)
+        fit = per_dir.min(axis=2).mean(axis=1)  # worse direction, averaged over trials
+        return fit, res
+
+    return evaluate
+
+
+def make_fitness_fn(cfg: EvalConfig, base_model=None):
+    """`fitness_fn(key, genomes (n, NUM_GENES)) -> (n,)`, higher is better: for `tangojax.ga`."""
+    evaluate = make_evaluate(cfg, base_model)
+
+    def fitness_fn(key, genomes):
+        return evaluate(key, genomes)[0]
+
+    return fitness_fn

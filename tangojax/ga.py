@@ -1,0 +1,461 @@
+"""Island, geographically distributed GA of the paper (§3), plus an evosax drop-in.
+
+Fitness is HIGHER IS BETTER everywhere in this module. Non-finite fitness (NaN, ±inf) counts as
+-inf: the worst possible, never a parent, never the best-so-far. evosax minimises, so its
+strategies are told the negated fitness.
+
+Array axes: genomes ``(islands, pop, genes)`` in [0, 1], fitness ``(islands, pop)``. Inside an
+island the ``pop`` axis is a ring: cell ``i`` mates only within ``i-r .. i+r`` (mod pop) and its
+offspring takes cell ``i`` (Collins & Jefferson's local mating; the paper cites this family of
+"geographically distributed" GAs). Islands form a ring too and exchange migrants.
+
+Usage: ``state = init(key, cfg, num_genes); step = make_step(cfg, fitness_fn);
+state, metrics = step(state)`` with ``fitness_fn(key, (n, genes)) -> (n,)``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import inspect
+from collections.abc import Callable
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+from flax import struct
+from jax import lax
+
+FitnessFn = Callable[[jax.Array, jax.Array], jax.Array]
+
+PAPER = "paper"
+SCHEDULES = ("exponential", "linear", "constant")
+_AT_LEAST_1 = ("islands", "pop", "tournament_size", "migration_interval")
+_AT_LEAST_0 = ("neighbourhood_radius", "migrants", "mutation_decay_generations")
+_FLOATS = ("mutation_init", "mutation_final", "es_std", "es_lr")
+
+
+@dataclasses.dataclass(frozen=True)
+class GAConfig:
+    """Static GA settings (hashable: usable as a jit static argument).
+
+    Defaults are the paper's where it gives them (2 islands x 50, m0 = 0.5 lowered slowly,
+    uniform random crossover); the rest are conventional choices for a distributed GA.
+    """
+
+    islands: int = 2
+    pop: int = 50
+    strategy: str = PAPER  # "paper" or an evosax 0.3 algorithm name (e.g. "CMA_ES")
+    # Mutation m: every gene of every child gets U[-m/2, +m/2]; m decays from init to final
+    # over decay_generations (exponential = geometric interpolation), then stays at final.
+    mutation_init: float = 0.5
+    mutation_final: float = 0.01
+    mutation_decay_generations: int = 800
+    mutation_schedule: str = "exponential"
+    crossover_prob: float = 0.5  # per-gene probability of taking the second parent's gene
+    neighbourhood_radius: int = 3  # mates come from the 2r+1 cells around the child's cell
+    tournament_size: int = 2  # parents = fittest of this many random neighbours
+    local_elitism: bool = True  # the best of each neighbourhood survives unchanged
+    migration_interval: int = 10  # generations between migrations (ring of islands)
+    migrants: int = 1  # best individuals copied to the next island, replacing its worst
+    es_std: float = 0.1  # evosax only: initial/constant search std, if the algorithm has one
+    es_lr: float = 0.05  # evosax only: Adam learning rate, if the algorithm takes an optimizer
+
+    def __post_init__(self):
+        rules = [(n, "must be >= 1", lambda v: v >= 1) for n in _AT_LEAST_1]
+        rules += [(n, "must be >= 0", lambda v: v >= 0) for n in _AT_LEAST_0]
+        rules += [(n, "must be finite and >= 0", lambda v: 0 <= v < float("inf")) for n in _FLOATS]
+        rules += [("crossover_prob", "must be in [0, 1]", lambda v: 0 <= v <= 1),
+                  ("migrants", f"must be <= pop ({self.pop})", lambda v: v <= self.pop),
+                  ("mutation_schedule", f"must be one of {SCHEDULES}", SCHEDULES.__contains__),
+                  ("mutation_final", "must be > 0 for the exponential schedule",
+                   lambda v: v > 0 or self.mutation_schedule != "exponential")]  # fmt: skip
+        for name, why, ok in rules:
+            if not ok(getattr(self, name)):
+                raise ValueError(f"{name} {why}, got {getattr(self, name)!r}")
+        if self.strategy != PAPER:
+            check_strategy(self.strategy, self.pop)
+
+
+@struct.dataclass
+class GAParams:
+    """Tunable GA values as pytree leaves (vmappable / changeable without recompiling)."""
+
+    mutation_init: jax.Array
+    mutation_final: jax.Array
+    mutation_decay_generations: jax.Array
+    crossover_prob: jax.Array
+
+
+@struct.dataclass
+class GAState:
+    """Everything a generation needs; a pure pytree (checkpointable, scan carry)."""
+
+    genomes: jax.Array  # (islands, pop, genes) float32 in [0, 1]
+    fitness: jax.Array  # (islands, pop) float32 of `genomes`; -inf = not evaluated / invalid
+    best_genome: jax.Array  # (genes,) best ever evaluated
+    best_fitness: jax.Array  # () float32, -inf until something valid was seen
+    best_generation: jax.Array  # () int32 generation that produced best_genome, -1 if none
+    generation: jax.Array  # () int32 number of generations evaluated so far
+    key: jax.Array  # (2,) uint32 raw PRNG key data (orbax-friendly)
+    params: GAParams
+    es_state: Any = None  # evosax state with a leading islands axis; None in paper mode
+
+
+@struct.dataclass
+class Metrics:
+    """Per-generation scalars (stacked along a leading axis by evolve's scan)."""
+
+    generation: jax.Array  # int32 index of the generation just evaluated (0-based)
+    best_fitness: jax.Array  # float32 best in this generation (-inf if none valid)
+    mean_fitness: jax.Array  # float32 mean over valid individuals (nan if none)
+    best_so_far: jax.Array  # float32
+    mutation: jax.Array  # float32 m used to breed this generation (es std in evosax mode)
+    num_invalid: jax.Array  # int32 individuals with non-finite fitness
+
+    @staticmethod
+    def empty() -> Metrics:
+        """Placeholder with exactly the dtypes `step` returns (for skipped scan iterations)."""
+        i, f = jnp.asarray(-1, jnp.int32), jnp.asarray(jnp.nan, jnp.float32)
+        return Metrics(i, f, f, f, f, i)
+
+
+def mutate(key: jax.Array, genomes: jax.Array, m) -> jax.Array:
+    """Add U[-m/2, +m/2] to every gene, clip to [0, 1]. Any shape."""
+    return _mutate(jax.random.uniform(key, genomes.shape, genomes.dtype), genomes, m)
+
+
+def _mutate(u: jax.Array, genomes: jax.Array, m) -> jax.Array:
+    """mutate given uniforms u in [0, 1) of genomes' shape."""
+    m = jnp.asarray(m, genomes.dtype)
+    return jnp.clip(genomes + (u - 0.5) * m, 0.0, 1.0)
+
+
+def crossover(key: jax.Array, a: jax.Array, b: jax.Array, prob=0.5) -> jax.Array:
+    """Uniform ("random") crossover: each gene from `b` with probability `prob`, else `a`."""
+    return jnp.where(jax.random.uniform(key, a.shape) < prob, b, a)
+
+
+def mutation_rate(params: GAParams, generation, schedule: str) -> jax.Array:
+    """Mutation m at `generation` (the paper: 0.5 at the start, lowered slowly)."""
+    m0, m1 = params.mutation_init, params.mutation_final
+    frac = jnp.clip(generation / jnp.maximum(params.mutation_decay_generations, 1.0), 0.0, 1.0)
+    if schedule == "constant":
+        return m0
+    if schedule == "linear":
+        return m0 + (m1 - m0) * frac
+    # Geometric interpolation; guarded so m0 = 0 gives 0, not nan.
+    ratio = jnp.where(m0 > 0, m1 / jnp.where(m0 > 0, m0, 1.0), 0.0)
+    return jnp.where(m0 > 0, m0 * ratio**frac, 0.0).astype(jnp.float32)
+
+
+def _valid(fitness: jax.Array) -> jax.Array:
+    """Sanitise: non-finite -> -inf (worst)."""
+    fitness = fitness.astype(jnp.float32)
+    return jnp.where(jnp.isfinite(fitness), fitness, -jnp.inf)
+
+
+def _neighbours(pop: int, radius: int) -> jax.Array:
+    """(pop, 2r+1) ring indices of each cell's neighbourhood, self in the middle."""
+    offsets = jnp.arange(-radius, radius + 1)
+    return (jnp.arange(pop)[:, None] + offsets[None, :]) % pop
+
+
+def select_parents(key: jax.Array, fitness: jax.Array, radius: int, tournament: int) -> jax.Array:
+    """Local tournament selection on one island's ring.
+
+    fitness: (pop,). Returns (pop, 2) indices: two parents for each cell, each the fittest of
+    `tournament` uniform draws from the cell's neighbourhood. An invalid winner (all drawn
+    were -inf) falls back to the neighbourhood's best, then the island's best, so an invalid
+    individual is a parent only if the whole island is invalid.
+    """
+    u = jax.random.uniform(key, (fitness.shape[0], 2, tournament))
+    return _select(u, fitness, radius)
+
+
+def _select(u: jax.Array, fitness: jax.Array, radius: int) -> jax.Array:
+    """select_parents given its uniforms u (pop, 2, tournament) in [0, 1)."""
+    fitness = _valid(fitness)
+    pop = fitness.shape[0]
+    nbr = _neighbours(pop, radius)
+    width = 2 * radius + 1
+    # floor(u * width), not randint: one threefry call instead of two (CPU compile time).
+    draws = jnp.minimum((u * width).astype(jnp.int32), width - 1)
+    cand = jnp.take_along_axis(nbr[:, None, :], draws, axis=2)  # (pop, 2, t)
+    winner = jnp.take_along_axis(cand, jnp.argmax(fitness[cand], axis=2)[..., None], 2)[..., 0]
+    local_best = nbr[jnp.arange(pop), jnp.argmax(fitness[nbr], axis=1)]  # (pop,)
+    winner = jnp.where(jnp.isfinite(fitness[winner]), winner, local_best[:, None])
+    return jnp.where(jnp.isfinite(fitness[winner]), winner, jnp.argmax(fitness))
+
+
+def local_elites(fitness: jax.Array, radius: int) -> jax.Array:
+    """(pop,) bool: cell is the (first) best of its own neighbourhood and valid.
+
+    Ties go to the first cell in ring order, so a flat landscape keeps nobody (evolution
+    does not stall) while the island's unique best always survives.
+    """
+    fitness = _valid(fitness)
+    pop = fitness.shape[0]
+    nbr = _neighbours(pop, radius)
+    first_best = nbr[jnp.arange(pop), jnp.argmax(fitness[nbr], axis=1)]
+    return (first_best == jnp.arange(pop)) & jnp.isfinite(fitness)
+
+
+def breed_island(key, genomes, fitness, m, crossover_prob, cfg: GAConfig) -> jax.Array:
+    """One island's next generation: genomes (pop, genes), fitness (pop,) -> (pop, genes).
+
+    Parents by local tournament, uniform crossover, mutation, local elitism. All randomness
+    comes from one uniform draw (each threefry call costs CPU compile time).
+    """
+    pop, genes = genomes.shape
+    t = cfg.tournament_size
+    u = jax.random.uniform(key, (pop, 2 * t + 3 * genes), genomes.dtype)
+    u_sel, u_x, u_mut, u_new = jnp.split(u, [2 * t, 2 * t + genes, 2 * t + 2 * genes], axis=1)
+    parents = _select(u_sel.reshape(pop, 2, t), fitness, cfg.neighbourhood_radius)
+    child = jnp.where(u_x < crossover_prob, genomes[parents[:, 1]], genomes[parents[:, 0]])
+    child = _mutate(u_mut, child, m)
+    # An island with no valid individual has nothing to inherit: restart it at random.
+    child = jnp.where(jnp.any(jnp.isfinite(fitness)), child, u_new)
+    if cfg.local_elitism:
+        keep = local_elites(fitness, cfg.neighbourhood_radius)
+        child = jnp.where(keep[:, None], genomes, child)
+    return child
+
+
+def migrate(genomes: jax.Array, fitness: jax.Array, n: int) -> tuple[jax.Array, jax.Array]:
+    """Ring migration: island k's `n` best replace island k+1's `n` worst (copies).
+
+    genomes (islands, pop, genes), fitness (islands, pop). Invalid migrants are not sent.
+    """
+    if n == 0 or genomes.shape[0] == 1:
+        return genomes, fitness
+    islands = genomes.shape[0]
+    best = jnp.argsort(-fitness, axis=1, stable=True)[:, :n]  # (I, n)
+    worst = jnp.argsort(fitness, axis=1, stable=True)[:, :n]
+    mig_g = jnp.roll(jnp.take_along_axis(genomes, best[..., None], axis=1), 1, axis=0)
+    mig_f = jnp.roll(jnp.take_along_axis(fitness, best, axis=1), 1, axis=0)
+    rows = jnp.arange(islands)[:, None]
+    ok = jnp.isfinite(mig_f)
+    new_g = genomes.at[rows, worst].set(jnp.where(ok[..., None], mig_g, genomes[rows, worst]))
+    new_f = fitness.at[rows, worst].set(jnp.where(ok, mig_f, fitness[rows, worst]))
+    return new_g, new_f
+
+
+def _evosax_algorithms() -> dict:
+    from evosax.algorithms import algorithms
+
+    return algorithms
+
+
+def resolve_strategy(name: str) -> str:
+    """Canonical evosax name for `name` (case/underscore-insensitive, e.g. OpenES -> Open_ES)."""
+    algos = _evosax_algorithms()
+    norm = lambda s: s.lower().replace("_", "").replace("-", "")  # noqa: E731
+    for key, cls in algos.items():
+        if name == key or norm(name) in (norm(key), norm(cls.__name__)):
+            return key
+    raise ValueError(f"unknown strategy {name!r}; use 'paper' or one of: {', '.join(algos)}")
+
+
+def check_strategy(name: str, pop: int) -> str:
+    """Resolve `name` and check it can run here with `pop` per island; ValueError if not."""
+    key = resolve_strategy(name)
+    cls = _evosax_algorithms()[key]
+    required = [
+        p.name
+        for p in list(inspect.signature(cls.__init__).parameters.values())[1:]
+        if p.default is inspect.Parameter.empty and p.name not in ("population_size", "solution")
+    ]
+    if required:
+        raise ValueError(f"strategy {key!r} needs extra arguments ({', '.join(required)})")
+    if key in ("Open_ES", "SV_Open_ES") and pop % 2:
+        raise ValueError(f"pop must be even for strategy {key!r} (antithetic pairs), got {pop}")
+    return key
+
+
+def _make_algo(cfg: GAConfig, num_genes: int):
+    """(algorithm, params, population_based) for cfg.strategy, search std/lr from cfg."""
+    import optax
+
+    key = check_strategy(cfg.strategy, cfg.pop)
+    cls = _evosax_algorithms()[key]
+    kwargs = {}
+    sig = inspect.signature(cls.__init__).parameters
+    if "std_schedule" in sig:
+        kwargs["std_schedule"] = optax.constant_schedule(cfg.es_std)
+    if "optimizer" in sig:
+        kwargs["optimizer"] = optax.adam(cfg.es_lr)
+    algo = cls(population_size=cfg.pop, solution=jnp.zeros(num_genes), **kwargs)
+    params = algo.default_params
+    if hasattr(params, "std_init"):
+        params = params.replace(std_init=cfg.es_std)
+    from evosax.algorithms.population_based.base import PopulationBasedAlgorithm
+
+    return algo, params, isinstance(algo, PopulationBasedAlgorithm)
+
+
+def _strong(tree):
+    """Drop weak types so init, step output and restored checkpoints share one jit cache key."""
+    return jax.tree.map(lambda x: jnp.asarray(x, dtype=jnp.asarray(x).dtype), tree)
+
+
+def _raw_key(key) -> jax.Array:
+    if jnp.issubdtype(jnp.asarray(key).dtype, jax.dtypes.prng_key):
+        return jax.random.key_data(key)
+    return jnp.asarray(key, jnp.uint32)
+
+
+def init(key: jax.Array, cfg: GAConfig, num_genes: int, seed_genome=None) -> GAState:
+    """Random genomes U[0,1]^genes, fitness -inf, generation 0. `key`: raw or typed.
+
+    With `seed_genome` (num_genes,), the population starts as that genome mutated once with
+    m = cfg.mutation_init instead (one exact copy per island), e.g. to start from a hand-set design.
+    """
+    if seed_genome is None:
+        return _init(_raw_key(key), cfg, num_genes, None)
+    seed = jnp.asarray(seed_genome, jnp.float32)
+    if seed.shape != (num_genes,):
+        raise ValueError(f"seed_genome must have shape ({num_genes},), got {seed.shape}")
+    return _init(_raw_key(key), cfg, num_genes, seed)
+
+
+@functools.partial(jax.jit, static_argnums=(1, 2))
+def _init(key: jax.Array, cfg: GAConfig, num_genes: int, seed_genome) -> GAState:
+    k_state, k_genomes, k_es = jax.random.split(jax.random.wrap_key_data(key), 3)
+    shape = (cfg.islands, cfg.pop, num_genes)
+    if seed_genome is None:
+        genomes = jax.random.uniform(k_genomes, shape, jnp.float32)
+    else:
+        genomes = mutate(k_genomes, jnp.broadcast_to(seed_genome, shape), cfg.mutation_init)
+        genomes = genomes.at[:, 0].set(seed_genome)
+    es_state = None
+    if cfg.strategy != PAPER:
+        algo, params, population_based = _make_algo(cfg, num_genes)
+        keys = jax.random.split(k_es, cfg.islands)
+        if population_based:  # fitness unknown yet: +inf is evosax's worst
+            unknown = jnp.full((cfg.islands, cfg.pop), jnp.inf)
+            es_state = jax.vmap(algo.init, (0, 0, 0, None))(keys, genomes, unknown, params)
+        else:  # distribution centred on a random point per island
+            es_state = jax.vmap(algo.init, (0, 0, None))(keys, genomes[:, 0], params)
+    f32 = jnp.float32
+    state = GAState(
+        genomes=genomes,
+        fitness=jnp.full((cfg.islands, cfg.pop), -jnp.inf, f32),
+        best_genome=jnp.full((num_genes,), 0.5, f32),
+        best_fitness=jnp.asarray(-jnp.inf, f32),
+        best_generation=jnp.asarray(-1, jnp.int32),
+        generation=jnp.asarray(0, jnp.int32),
+        key=jax.random.key_data(k_state),
+        params=GAParams(
+            mutation_init=jnp.asarray(cfg.mutation_init, f32),
+            mutation_final=jnp.asarray(cfg.mutation_final, f32),
+            mutation_decay_generations=jnp.asarray(cfg.mutation_decay_generations, f32),
+            crossover_prob=jnp.asarray(cfg.crossover_prob, f32),
+        ),
+        es_state=es_state,
+    )
+    return _strong(state)
+
+
+def _evaluate(fitness_fn: FitnessFn, key, genomes: jax.Array) -> jax.Array:
+    """fitness_fn on all islands at once: (islands, pop, genes) -> sanitised (islands, pop)."""
+    islands, pop, genes = genomes.shape
+    fit = fitness_fn(key, genomes.reshape(islands * pop, genes))
+    return _valid(jnp.reshape(fit, (islands, pop)))
+
+
+def _finish(state: GAState, genomes, fitness, key, m) -> tuple[GAState, Metrics]:
+    """Record an evaluated generation: best-so-far, counters, metrics."""
+    flat = fitness.reshape(-1)
+    i = jnp.argmax(flat)
+    better = flat[i] > state.best_fitness  # strict: -inf never replaces anything
+    valid = jnp.isfinite(flat)
+    n_valid = jnp.sum(valid)
+    mean = jnp.sum(jnp.where(valid, flat, 0.0)) / n_valid  # nan when none valid
+    new = state.replace(
+        genomes=genomes,
+        fitness=fitness,
+        best_genome=jnp.where(better, genomes.reshape(-1, genomes.shape[-1])[i], state.best_genome),
+        best_fitness=jnp.where(better, flat[i], state.best_fitness),
+        best_generation=jnp.where(better, state.generation, state.best_generation),
+        generation=state.generation + 1,
+        key=jax.random.key_data(key),
+    )
+    metrics = Metrics(
+        generation=state.generation,
+        best_fitness=flat[i],
+        mean_fitness=mean.astype(jnp.float32),
+        best_so_far=new.best_fitness,
+        mutation=jnp.asarray(m, jnp.float32),
+        num_invalid=(flat.size - n_valid).astype(jnp.int32),
+    )
+    return _strong(new), _strong(metrics)
+
+
+def _paper_step(cfg: GAConfig, fitness_fn: FitnessFn):
+    def step(state: GAState) -> tuple[GAState, Metrics]:
+        key, k_breed, k_eval = jax.random.split(jax.random.wrap_key_data(state.key), 3)
+        gen = state.generation
+        m = mutation_rate(state.params, gen, cfg.mutation_schedule)
+
+        def breed(_):
+            genomes, fitness = state.genomes, state.fitness
+            mg, mf = migrate(genomes, fitness, cfg.migrants)
+            due = gen % cfg.migration_interval == 0
+            genomes, fitness = jnp.where(due, mg, genomes), jnp.where(due, mf, fitness)
+            keys = jax.random.split(k_breed, cfg.islands)
+            fn = jax.vmap(functools.partial(breed_island, cfg=cfg), (0, 0, 0, None, None))
+            return fn(keys, genomes, fitness, m, state.params.crossover_prob)
+
+        # Generation 0 evaluates the random initial population; later ones breed first.
+        genomes = lax.cond(gen > 0, breed, lambda _: state.genomes, None)
+        fitness = _evaluate(fitness_fn, k_eval, genomes)
+        return _finish(state, genomes, fitness, key, m)
+
+    return step
+
+
+def _evosax_step(cfg: GAConfig, fitness_fn: FitnessFn, num_genes: int):
+    algo, params, population_based = _make_algo(cfg, num_genes)
+
+    def step(state: GAState) -> tuple[GAState, Metrics]:
+        key, k_ask, k_eval, k_tell = jax.random.split(jax.random.wrap_key_data(state.key), 4)
+        ask_keys = jax.random.split(k_ask, cfg.islands)
+        raw, es = jax.vmap(algo.ask, (0, 0, None))(ask_keys, state.es_state, params)
+        genomes = jnp.clip(raw, 0.0, 1.0)  # the search box is [0, 1]^genes
+        fitness = _evaluate(fitness_fn, k_eval, genomes)
+        # evosax minimises: tell -fitness; invalid -> just worse than the worst valid.
+        loss = -fitness
+        finite = jnp.isfinite(loss)
+        worst = jnp.max(jnp.where(finite, loss, -jnp.inf), axis=1, keepdims=True)
+        loss = jnp.where(finite, loss, jnp.where(jnp.isfinite(worst), worst + 1.0, 0.0))
+        # Tell the clipped genomes that were evaluated (Lamarckian repair). Telling the raw
+        # samples lets a mean drift out of the box where clipped fitness is flat in that
+        # gene, and distribution-based strategies then stall there (seen with CMA-ES).
+        tell_keys = jax.random.split(k_tell, cfg.islands)
+        es, _ = jax.vmap(algo.tell, (0, 0, 0, 0, None))(tell_keys, genomes, loss, es, params)
+        std = jnp.mean(es.std) if hasattr(es, "std") else jnp.nan
+        return _finish(state.replace(es_state=es), genomes, fitness, key, std)
+
+    return step
+
+
+def make_step(cfg: GAConfig, fitness_fn: FitnessFn, *, jit: bool = True):
+    """-> step(state) -> (state, Metrics): evaluate + select + breed, one compiled call.
+
+    fitness_fn(key, genomes) maps (islands*pop, genes) -> (islands*pop,), higher is better.
+    With jit=False the raw traceable function is returned (for lax.scan in evolve).
+    """
+    if cfg.strategy == PAPER:
+        step = _paper_step(cfg, fitness_fn)
+    else:
+        # num_genes is only known from the state: build the evosax algorithm lazily, once.
+        built = {}
+
+        def step(state):
+            g = state.genomes.shape[-1]
+            if g not in built:
+                built[g] = _evosax_step(cfg, fitness_fn, g)
+            return built[g](state)
+
+    return jax.jit(step) if jit else step

@@ -1,0 +1,55 @@
+"""Genome files: `champion.npz` with a `genes` array (body genes ++ controller genes) + metadata."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+
+import numpy as np
+
+from tangojax import body, controller, sim
+
+
+def handset() -> np.ndarray:
+    """The documented hand-set genome: nominal body ++ `controller.handset()`."""
+    return np.concatenate([body.nominal_genes(), controller.handset()]).astype(np.float32)
+
+
+def load(spec: str) -> tuple[np.ndarray, dict]:
+    """Genes and metadata from a `.npz` path, or the hand-set genome for "handset".
+
+    Raises ValueError with a one-line reason for a missing file, a file without a `genes` array,
+    a wrong length, or values outside [0, 1].
+    """
+    if spec == "handset":
+        return handset(), {"source": "handset"}
+    if not os.path.isfile(spec):
+        raise ValueError(f"no such genome file: {spec}")
+    try:
+        with np.load(spec, allow_pickle=False) as z:
+            if "genes" not in z:
+                raise ValueError(f"{spec} has no 'genes' array")
+            genes = np.asarray(z["genes"], np.float32)
+            meta = {k: z[k].item() if z[k].ndim == 0 else z[k].tolist() for k in z.files
+                    if k != "genes"}  # fmt: skip
+    except ValueError:
+        raise
+    except Exception as exc:  # a truncated or non-npz file
+        why = type(exc).__name__
+        raise ValueError(f"{spec} is not a readable .npz genome file ({why})") from exc
+    if genes.shape != (sim.NUM_GENES,):
+        raise ValueError(f"{spec}: 'genes' has shape {genes.shape}, expected ({sim.NUM_GENES},)")
+    if not np.all(np.isfinite(genes)) or genes.min() < 0 or genes.max() > 1:
+        raise ValueError(f"{spec}: genes must be finite and in [0, 1]")
+    return genes, meta
+
+
+def save(path: str, genes, **meta) -> None:
+    """Write `genes` + scalar metadata atomically (temp file, then rename)."""
+    d = os.path.dirname(os.path.abspath(path))
+    os.makedirs(d, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=d, suffix=".npz")
+    os.close(fd)
+    extra = {k: np.asarray(v) for k, v in meta.items()}
+    np.savez(tmp, genes=np.asarray(genes, np.float32), **extra)
+    os.replace(tmp, path)

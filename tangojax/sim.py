@@ -1,0 +1,262 @@
+"""One pushed walk as a single `lax.scan` over physics steps (§5.1, §5.2, §5.3).
+
+`rollout(base_model, scenario, cfg)` simulates one genome in one scenario; callers flatten every
+(individual × trial × direction) into ONE vmap axis over this function, so a whole population is a
+single jitted call. Body parameters enter the model per rollout through `body.apply` inside that
+vmap. Nothing is early-exited: a fallen or diverged walk keeps its slot and is masked out, which
+keeps every rollout in lock-step on the GPU.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+from flax import struct
+from mujoco import mjx
+
+from tangojax import body, controller
+
+NUM_GENES = body.NUM_GENES + controller.NUM_GENES  # genome = body genes ++ controller genes
+
+GRAVITY_M_S2 = 9.81
+TOUCHDOWN_FRACTION = 0.1  # foot loaded above this fraction of body weight = in contact
+LIFTOFF_FRACTION = 0.02  # hysteresis: below this fraction the foot is in the air
+MIN_AIR_S = 0.08  # a touchdown counts as a step only after this long in the air
+MIN_STEP_M = 0.02  # landing foot must be this far ahead of (behind) the other foot
+
+
+@dataclasses.dataclass(frozen=True)
+class SimConfig:
+    """Static rollout settings (hashable; changing them recompiles)."""
+
+    seconds: float = 10.0  # episode length; a scenario may stop earlier via `duration_s`
+    # I-P force controller on torso velocity: F = Ki·∫(v_target − v) dt − Kp·v. Proportional on
+    # the measurement (not the error) gives a step-free, overshoot-free push (ζ ≈ 1 at 42 kg).
+    push_kp_n_s_m: float = 400.0
+    push_ki_n_m: float = 900.0
+    push_max_n: float = 250.0  # saturation of the push force; the integral is clamped likewise
+    fall_height_fraction: float = 0.6  # fallen when the hip is below this × standing height
+    fall_pitch_rad: float = 1.0  # … or the torso pitches further than this
+    record_every: int = 0  # >0: also return a trace sampled every this many steps
+    noise: bool = True  # False compiles the noise terms out (e = 0 must give the same walk)
+
+    @property
+    def n_steps(self) -> int:
+        return int(round(self.seconds / body.TIMESTEP_S))
+
+
+@struct.dataclass
+class Scenario:
+    """Per-rollout inputs; every field may carry a leading batch axis under vmap."""
+
+    genes: jax.Array  # (NUM_GENES,) in [0, 1]
+    key: jax.Array  # PRNG key (noise draws and the controller's Ω)
+    target_velocity_m_s: jax.Array  # () signed desired torso velocity; − = pushed backward
+    internal_noise: jax.Array  # () e of equation (3) as a fraction (0.1 = 10 %)
+    external_noise: jax.Array  # () e of equation (4) as a fraction
+    load_kg: jax.Array  # () extra torso mass (§5.3)
+    duration_s: jax.Array  # () stop accumulating after this (≤ SimConfig.seconds)
+
+
+def scenario(genes, key, target_velocity_m_s, internal_noise=0.0, external_noise=0.0,
+             load_kg=0.0, duration_s=jnp.inf) -> Scenario:  # fmt: skip
+    """A Scenario with float32 leaves (so batches never mix weak types)."""
+    f = lambda x: jnp.asarray(x, jnp.float32)  # noqa: E731
+    return Scenario(f(genes), key, f(target_velocity_m_s), f(internal_noise), f(external_noise),
+                    f(load_kg), f(duration_s))  # fmt: skip
+
+
+@struct.dataclass
+class Result:
+    """Per-rollout totals (means are over the time walked)."""
+
+    seconds_walked: jax.Array  # t of equation (2): time before falling (s)
+    fell: jax.Array  # bool
+    diverged: jax.Array  # bool: NaN/inf appeared in the state
+    mean_torque_nm: jax.Array  # p: mean Σ|τ| over the six joints
+    mean_abs_hip_acc_z_m_s2: jax.Array  # z: mean |vertical hip acceleration|
+    mean_abs_pitch_rad: jax.Array  # x: mean |torso pitch| ("rotation of the hip")
+    mean_push_force_n: jax.Array  # f: mean |push force|
+    torque_integral_nms: jax.Array  # ∫ Σ|τ| dt
+    mechanical_work_j: jax.Array  # ∫ Σ|τ·ω| dt
+    steps_forward: jax.Array  # touchdowns of the leading foot ahead of the other
+    steps_backward: jax.Array  # touchdowns behind the other
+    distance_m: jax.Array  # signed hip displacement while walking
+    mean_velocity_m_s: jax.Array  # distance / seconds walked
+
+
+@struct.dataclass
+class Trace:
+    """Sampled every `record_every` steps: axis 0 is time."""
+
+    time_s: jax.Array
+    qpos: jax.Array  # (T, 9)
+    foot_force_n: jax.Array  # (T, 2)
+    torso_vel_m_s: jax.Array  # (T,)
+    push_force_n: jax.Array  # (T,)
+    torque_nm: jax.Array  # (T, 6)
+    alive: jax.Array  # (T,) bool
+
+
+@struct.dataclass
+class FootState:
+    """Step detector of both feet (axis 0: left, right)."""
+
+    in_air: jax.Array  # (2,) bool, with hysteresis between LIFTOFF and TOUCHDOWN loads
+    air_s: jax.Array  # (2,) time since liftoff (s)
+    steps: jax.Array  # (2,) counted forward, backward steps
+
+
+def detect_steps(fs: FootState, foot_force_n, foot_x_m, weight_n, count) -> FootState:
+    """Count a step at each touchdown that follows ≥ MIN_AIR_S in the air; forward when the landing
+    foot is ahead of the other by MIN_STEP_M, backward when behind. `count` (0/1) masks the step."""
+    in_air = jnp.where(fs.in_air, foot_force_n < TOUCHDOWN_FRACTION * weight_n,
+                       foot_force_n < LIFTOFF_FRACTION * weight_n)  # fmt: skip
+    touchdown = fs.in_air & ~in_air & (fs.air_s >= MIN_AIR_S)
+    lead = foot_x_m - foot_x_m[::-1]
+    fwd = (touchdown & (lead > MIN_STEP_M)).sum()
+    bwd = (touchdown & (lead < -MIN_STEP_M)).sum()
+    steps = fs.steps + count * jnp.stack([fwd, bwd]).astype(jnp.float32)
+    air_s = jnp.where(in_air, fs.air_s + body.TIMESTEP_S, 0.0)
+    return FootState(in_air, air_s, steps)
+
+
+@struct.dataclass
+class _Carry:
+    data: mjx.Data
+    ctrl_state: controller.ControllerState
+    push_integral: jax.Array  # ∫(v_target − v) dt (m)
+    alive: jax.Array
+    diverged: jax.Array
+    t_walked: jax.Array
+    sums: jax.Array  # (6,) Σ torque, Σ|acc z|, Σ|pitch|, Σ|F|, Σ|τ·ω|, count
+    feet: FootState
+    x_start: jax.Array  # hip x at t = 0 (m)
+    x_last: jax.Array  # hip x at the last walked step (m)
+
+
+def make_body(base_model: mjx.Model, sc: Scenario, key: jax.Array, noise: bool = True):
+    """(model, params, actuator scale (6,)): genes → body, eq. (3) noise, torso load."""
+    kb, ka = jax.random.split(key)
+    params = body.from_genes(sc.genes[: body.NUM_GENES])
+    act_scale = jnp.ones(6, jnp.float32)
+    if noise:
+        params = body.perturb(kb, params, sc.internal_noise)
+        # eq. (3): ae = (1 − rand)·e, read as "the actuator loses up to e of its strength"
+        act_scale = 1.0 - (1.0 - jax.random.uniform(ka, (6,))) * sc.internal_noise
+    params = params.replace(torso_load_kg=sc.load_kg)
+    return body.apply(base_model, params), params, act_scale
+
+
+def rollout(base_model: mjx.Model, sc: Scenario, cfg: SimConfig):
+    """Simulate one scenario; returns `Result` (and a `Trace` if cfg.record_every > 0)."""
+    k_body, k_ctrl, k_run = jax.random.split(sc.key, 3)
+    m, params, act_scale = make_body(base_model, sc, k_body, cfg.noise)
+    ctrl_params = controller.from_genes(sc.genes[body.NUM_GENES :])
+    weight_n = params.total_mass_kg() * GRAVITY_M_S2
+    stand_h = params.standing_hip_height_m()
+    dt = body.TIMESTEP_S
+    d0 = mjx.forward(m, mjx.make_data(m))
+    zero = jnp.zeros((), jnp.float32)
+    carry0 = _Carry(d0, controller.init_state(k_ctrl), zero, jnp.bool_(True), jnp.bool_(False),
+                    zero, jnp.zeros(6), FootState(jnp.zeros(2, bool), jnp.zeros(2), jnp.zeros(2)),
+                    d0.qpos[0], d0.qpos[0])  # fmt: skip
+
+    def step(c: _Carry, i):
+        d = c.data
+        k = jax.random.fold_in(k_run, i)
+        k_act, k_ext = jax.random.split(k)
+        s = body.read_sensors(m, d)
+        ctrl_state, cmd = controller.step(ctrl_params, c.ctrl_state, s)
+        v_des = cmd.v_desired_rad_s.reshape(6) * act_scale
+        t_max = cmd.max_torque_nm.reshape(6) * act_scale
+        if cfg.noise:  # eq. (3) per-step actuator noise in [−e/10, e/10]
+            e10 = sc.internal_noise / 10.0
+            ka1, ka2 = jax.random.split(k_act)
+            v_des = v_des + jax.random.uniform(ka1, (6,), minval=-e10, maxval=e10)
+            t_max = t_max + jax.random.uniform(ka2, (6,), minval=-e10, maxval=e10)
+        t_max = jnp.abs(t_max)
+        # I-P force controller on torso velocity (§5.1 "just enough force")
+        err = sc.target_velocity_m_s - d.qvel[0]
+        lim = 2.0 * cfg.push_max_n / max(cfg.push_ki_n_m, 1e-9)
+        integral = jnp.clip(c.push_integral + err * dt, -lim, lim)
+        push = jnp.clip(cfg.push_ki_n_m * integral - cfg.push_kp_n_s_m * d.qvel[0],
+                        -cfg.push_max_n, cfg.push_max_n)  # fmt: skip
+        # eq. (4) external noise, e read in percent: (rand − 0.5)·0.5·(100 e) N along x and z
+        xfrc = jnp.zeros((m.nbody, 6)).at[body.TORSO, 0].set(push)
+        if cfg.noise:
+            ext = (jax.random.uniform(k_ext, (2,)) - 0.5) * 0.5 * (100.0 * sc.external_noise)
+            xfrc = xfrc.at[body.TORSO, 0].add(ext[0]).at[body.TORSO, 2].set(ext[1])
+        d_new, tau = body.step(m, d, v_des, t_max, xfrc)
+
+        finite = jnp.all(jnp.isfinite(d_new.qpos)) & jnp.all(jnp.isfinite(d_new.qvel))
+        diverged = c.diverged | ~finite
+        h = d_new.xpos[body.TORSO, 2]
+        upright = (h > cfg.fall_height_fraction * stand_h) & (jnp.abs(d_new.qpos[2])
+                                                               < cfg.fall_pitch_rad)  # fmt: skip
+        in_time = (i + 1) * dt <= sc.duration_s
+        alive = c.alive & finite & upright
+        count = (c.alive & in_time).astype(jnp.float32)  # this step was walked
+        omega = d_new.qvel[3:9]
+        row = jnp.stack([jnp.abs(tau).sum(), jnp.abs(d_new.qacc[1]), jnp.abs(d_new.qpos[2]),
+                         jnp.abs(push), jnp.abs(tau * omega).sum(), 1.0])  # fmt: skip
+        row = jnp.where(jnp.isfinite(row), row, 0.0)
+        sums = c.sums + count * row
+
+        ff = body.foot_forces(m, d_new)
+        foot_x = d_new.xipos[jnp.array([body.FOOT_L, body.FOOT_R]), 0]
+        feet = detect_steps(c.feet, ff, foot_x, weight_n, count)
+
+        new = _Carry(d_new, ctrl_state, integral, alive, diverged, c.t_walked + count * dt, sums,
+                     feet, c.x_start, jnp.where(count > 0, d_new.qpos[0], c.x_last))  # fmt: skip
+        rec = Trace(time_s=(i + 1) * dt, qpos=d_new.qpos, foot_force_n=ff,
+                    torso_vel_m_s=d_new.qvel[0], push_force_n=push,
+                    torque_nm=tau, alive=alive)  # fmt: skip
+        return new, rec
+
+    steps_idx = jnp.arange(cfg.n_steps)
+    if cfg.record_every > 0:
+
+        def chunk(c, i0):
+            c, recs = jax.lax.scan(step, c, i0 * cfg.record_every + jnp.arange(cfg.record_every))
+            return c, jax.tree.map(lambda a: a[-1], recs)
+
+        n_chunks = cfg.n_steps // cfg.record_every
+        c, trace = jax.lax.scan(chunk, carry0, jnp.arange(n_chunks))
+    else:
+        c, _ = jax.lax.scan(lambda c, i: (step(c, i)[0], None), carry0, steps_idx)
+        trace = None
+
+    n = jnp.maximum(c.sums[5], 1.0)
+    last_x = jnp.where(jnp.isfinite(c.x_last), c.x_last, c.x_start)
+    distance = last_x - c.x_start
+    walked = jnp.maximum(c.t_walked, dt)
+    res = Result(
+        seconds_walked=c.t_walked,
+        fell=~c.alive & ~c.diverged,
+        diverged=c.diverged,
+        mean_torque_nm=c.sums[0] / n,
+        mean_abs_hip_acc_z_m_s2=c.sums[1] / n,
+        mean_abs_pitch_rad=c.sums[2] / n,
+        mean_push_force_n=c.sums[3] / n,
+        torque_integral_nms=c.sums[0] * dt,
+        mechanical_work_j=c.sums[4] * dt,
+        steps_forward=c.feet.steps[0],
+        steps_backward=c.feet.steps[1],
+        distance_m=distance,
+        mean_velocity_m_s=distance / walked,
+    )
+    return res, trace
+
+
+def make_batched_rollout(cfg: SimConfig, base_model: mjx.Model | None = None):
+    """jit(vmap(rollout)) over a flat batch of scenarios: `run(scenarios) -> (Result, Trace)`."""
+    m = body.base_model() if base_model is None else base_model
+
+    @jax.jit
+    def run(scenarios: Scenario):
+        return jax.vmap(lambda sc: rollout(m, sc, cfg))(scenarios)
+
+    return run

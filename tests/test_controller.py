@@ -1,0 +1,253 @@
+"""Controller of §4/§4.1: genes, winner-take-all, gating, stepping reflex, knee, and the hand-set
+genome keeping the nominal body upright on MJX."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from mujoco import mjx
+
+from tangojax import body, controller
+from tangojax import controller as C
+
+P = controller.from_genes(jnp.asarray(controller.handset()))
+step = jax.jit(controller.step)
+L, R = 0, 1
+
+
+def sensors(force=(200.0, 200.0), pitch=0.0, rate=0.0, angles=None, vx=0.0):
+    z = jnp.zeros((2, 3))
+    return body.Sensors(
+        pitch_rad=jnp.float32(pitch),
+        pitch_rate_rad_s=jnp.float32(rate),
+        joint_angle_rad=z if angles is None else jnp.asarray(angles, jnp.float32),
+        joint_vel_rad_s=z,
+        foot_force_n=jnp.asarray(force, jnp.float32),
+        torso_vel_x_m_s=jnp.float32(vx),
+        hip_height_m=jnp.float32(0.53),
+        hip_acc_z_m_s2=jnp.float32(0.0),
+    )
+
+
+def run(state, s, n, params=P):
+    for _ in range(n):
+        state, cmd = step(params, state, s)
+    return state, cmd
+
+
+# --- genes ------------------------------------------------------------------------------------
+
+
+def test_genes_map_onto_their_ranges():
+    assert controller.NUM_GENES == sum(r[1] for r in C.GENE_TABLE) == 44
+    assert [r[0] for r in C.GENE_TABLE] == list(C.ControllerParams.__dataclass_fields__)
+    lo, hi = controller.from_genes(jnp.zeros(44)), controller.from_genes(jnp.ones(44))
+    mid = controller.from_genes(jnp.full(44, 0.5))
+    ev = list(C.EVOLVED)
+    np.testing.assert_allclose(np.asarray(lo.tau)[ev], 0.2, rtol=1e-5)
+    np.testing.assert_allclose(np.asarray(hi.tau)[ev], 20.0, rtol=1e-5)
+    np.testing.assert_allclose(np.asarray(mid.tau)[ev], 2.0, rtol=1e-5)  # log: geometric mean
+    assert float(lo.tau[C.WIN]) == float(hi.tau[C.WIN]) == C.WTA_TAU  # the WTA is not evolved
+    np.testing.assert_allclose(np.asarray(lo.gain)[ev], 0.2, rtol=1e-5)
+    np.testing.assert_allclose(np.asarray(hi.gain)[ev], 5.0, rtol=1e-5)
+    for name in ("w_com", "w_stance_hip", "w_swing_hip", "w_hip_vel", "w_knee", "w_ankle"):
+        np.testing.assert_allclose(np.asarray(getattr(lo, name)), -5.0)
+        np.testing.assert_allclose(np.asarray(getattr(hi, name)), 5.0)
+        np.testing.assert_allclose(np.asarray(getattr(mid, name)), 0.0, atol=1e-6)
+    np.testing.assert_allclose(np.asarray(lo.reflex_threshold), 0.05, rtol=1e-5)
+    np.testing.assert_allclose(np.asarray(hi.recharge_s), 2.0, rtol=1e-5)
+    clipped = controller.from_genes(jnp.full(44, 7.0))  # out-of-range genes are clipped
+    np.testing.assert_allclose(np.asarray(clipped.w_com), 5.0)
+
+
+def test_handset_round_trips_to_its_table():
+    g = controller.handset()
+    assert g.shape == (44,) and g.dtype == np.float32 and g.min() >= 0.0 and g.max() <= 1.0
+    p = controller.from_genes(jnp.asarray(g))
+    for name, size, *_, values in C.GENE_TABLE:
+        got = np.asarray(getattr(p, name))
+        got = got[list(C.EVOLVED)] if name in ("tau", "gain") else got
+        np.testing.assert_allclose(got, np.reshape(values, size), rtol=1e-4, atol=1e-5)
+
+
+def test_from_genes_and_step_vmap_over_a_population():
+    genes = jax.random.uniform(jax.random.PRNGKey(0), (5, 44))
+    params = jax.vmap(controller.from_genes)(genes)
+    states = jax.vmap(controller.init_state)(jax.random.split(jax.random.PRNGKey(1), 5))
+    key0 = np.asarray(states.key)
+    s = sensors(force=(300.0, 100.0), pitch=0.1, vx=0.2)
+    f = jax.jit(jax.vmap(controller.step, in_axes=(0, 0, None)))
+    for _ in range(20):
+        states, cmd = f(params, states, s)
+    assert cmd.v_desired_rad_s.shape == cmd.max_torque_nm.shape == (5, 2, 3)
+    assert np.all(np.asarray(cmd.max_torque_nm) >= 0.0)
+    assert np.all(np.isfinite(np.asarray(states.y)))
+    assert np.ptp(np.asarray(cmd.v_desired_rad_s)[:, L, 0]) > 1e-3  # genomes differ
+    assert not np.any(np.all(np.asarray(states.key) == key0, axis=-1))  # Ω's key advances
+
+
+# --- winner-take-all --------------------------------------------------------------------------
+
+
+def test_winner_take_all_flips_when_the_stance_foot_unloads():
+    st = controller.init_state(jax.random.PRNGKey(0))
+    np.testing.assert_allclose(np.asarray(controller.stance(st)), [1.0, 0.0], atol=1e-3)
+    st, _ = run(st, sensors((200.0, 200.0)), 40)  # double support: roles kept
+    assert float(controller.stance(st)[L]) > 0.99
+    st, _ = run(st, sensors((260.0, 140.0)), 40)  # other foot loaded less: still kept
+    assert float(controller.stance(st)[L]) > 0.99
+    st, _ = run(st, sensors((0.0, 400.0)), 10)  # stance foot lifts: roles swap within 50 ms
+    s = np.asarray(controller.stance(st))
+    assert s[R] > 0.99 and s[L] < 0.01
+    st, _ = run(st, sensors((300.0, 100.0)), 40)  # hysteresis: more pressure alone does not swap
+    assert float(controller.stance(st)[R]) > 0.99
+    st, _ = run(st, sensors((0.0, 0.0)), 40)  # flight: roles kept
+    assert float(controller.stance(st)[R]) > 0.99
+    st, _ = run(st, sensors((400.0, 3.0)), 10)  # now the right (stance) foot unloads
+    assert float(controller.stance(st)[L]) > 0.99
+
+
+def test_inhibition_drives_the_stance_hip_to_zero_from_either_sign():
+    for pitch in (0.1, -0.1):
+        st = controller.init_state(jax.random.PRNGKey(0))
+        st, _ = run(st, sensors((200.0, 200.0), pitch=pitch), 10)
+        a_sh = float(controller.activations(P, st)[L, C.SH])
+        assert a_sh * pitch < 0 and abs(a_sh) > 0.3  # (a): lean forward → hip velocity back
+        mags = []
+        for _ in range(10):  # left foot lifts: the left network leaves stance
+            st, _ = step(P, st, sensors((0.0, 400.0), pitch=pitch))
+            mags.append(abs(float(controller.activations(P, st)[L, C.SH])))
+        assert mags[-1] < 1e-3 and all(b <= a + 1e-6 for a, b in zip(mags, mags[1:], strict=False))
+        assert abs(float(jnp.tanh(st.y[L, C.SH]))) > 0.3  # the state is intact; only gated
+        # the swing hip of the new swing leg is released; the new stance leg's is inhibited
+        assert abs(float(controller.activations(P, st)[R, C.WH])) < 1e-3
+
+
+# --- stepping reflex --------------------------------------------------------------------------
+
+
+def _set(st, leg, neuron, value):
+    return st.replace(y=st.y.at[leg, neuron].set(value))
+
+
+def test_reflex_fires_only_when_charged_and_past_threshold():
+    base = _set(controller.init_state(jax.random.PRNGKey(0)), R, C.STR, 1.0)
+    pulse = C.PULSE_STATE * np.tanh(float(P.gain[C.STR]) * 1.0)
+    s = sensors((200.0, 200.0))
+    fired, _ = step(P, _set(base, L, C.COM, 1.0), s)  # stance COM 0.76 > threshold 0.5
+    assert float(fired.y[R, C.FWD]) == pytest.approx(pulse, rel=1e-4)
+    assert float(fired.charge_s[R]) == 0.0 and abs(float(fired.y[L, C.FWD])) < 1e-3
+    back, _ = step(P, _set(base, L, C.COM, -1.0), s)
+    assert float(back.y[R, C.BWD]) == pytest.approx(-pulse, rel=1e-4)
+    assert abs(float(back.y[R, C.FWD])) < 1e-3
+    below, _ = step(P, _set(base, L, C.COM, 0.3), s)  # 0.29 < threshold
+    flat = _set(base, L, C.COM, 1.0).replace(charge_s=jnp.array([1e3, 0.4]))  # 0.4 s < 0.5 s
+    empty, _ = step(P, flat, s)
+    for st in (below, empty):
+        assert abs(float(st.y[R, C.FWD])) < 1e-3 and abs(float(st.y[R, C.BWD])) < 1e-3
+    stance_leg, _ = step(P, _set(_set(base, R, C.COM, 1.0), L, C.STR, 1.0), s)
+    assert abs(float(stance_leg.y[L, C.FWD])) < 1e-3  # the stance network never fires
+
+
+def test_reflex_recharges_only_while_the_foot_is_loaded():
+    st = controller.init_state(jax.random.PRNGKey(0))
+    s = sensors((200.0, 200.0), vx=0.8)  # COM_L → tanh(1.25·0.8) = 0.76 > 0.5
+    fires = []
+    for i in range(260):
+        new, _ = step(P, st, s)
+        if float(new.charge_s[R]) == 0.0 and float(st.charge_s[R]) > 0.0:
+            fires.append(i)
+        st = new
+    gap_steps = float(P.recharge_s[0]) / body.TIMESTEP_S
+    assert len(fires) >= 2 and fires[1] - fires[0] == pytest.approx(gap_steps, abs=3)  # ±15 ms
+    air = sensors((400.0, 0.0), vx=0.8)  # right foot in the air: no recharge, no pulse
+    st, _ = step(P, st.replace(charge_s=jnp.array([1e3, 0.0])), air)
+    st, _ = run(st, air, 200)
+    assert float(st.charge_s[R]) == 0.0
+
+
+def test_backward_pulse_flexes_the_knee_briefly():
+    st = _set(_set(controller.init_state(jax.random.PRNGKey(0)), R, C.STR, 1.0), L, C.COM, -1.0)
+    s = sensors((400.0, 0.0))
+    st, cmd = step(P, st, s)
+    assert float(st.y[R, C.BWD]) < -0.5
+    st, cmd = run(st, s, 4)
+    assert float(cmd.v_desired_rad_s[R, 1]) > 1.0  # (m): knee flexes (+)
+    assert float(cmd.max_torque_nm[R, 1]) > 10.0
+    assert float(cmd.v_desired_rad_s[R, 0]) < -0.5  # (l): hip swings back
+    st, cmd = run(st, s, 300)  # the pulse fades: the knee is passive again
+    assert float(cmd.max_torque_nm[R, 1]) < 0.5
+
+
+# --- knee -------------------------------------------------------------------------------------
+
+
+def test_knee_is_unactuated_in_swing_and_held_straight_in_stance():
+    st = controller.init_state(jax.random.PRNGKey(0))
+    st, cmd = run(st, sensors((200.0, 200.0)), 20)
+    for leg in (L, R):  # (h): loaded knees are driven straight (−) with real torque
+        assert float(cmd.v_desired_rad_s[leg, 1]) < -3.0
+        assert float(cmd.max_torque_nm[leg, 1]) > 30.0
+    st, cmd = run(st, sensors((400.0, 0.0)), 40)  # right foot in the air for 0.2 s
+    assert float(cmd.max_torque_nm[R, 1]) < 0.05
+    assert abs(float(cmd.v_desired_rad_s[R, 1])) < 0.01
+    assert float(cmd.max_torque_nm[L, 1]) > 50.0  # the stance knee carries the body
+
+
+def test_commands_are_in_body_joint_order_and_ankle_is_a_spring():
+    st = controller.init_state(jax.random.PRNGKey(0))
+    ang = [[0.0, 0.0, 0.05], [0.0, 0.0, -0.05]]  # ankle + = toes up
+    st, cmd = run(st, sensors((200.0, 200.0), angles=ang), 10)
+    v = np.asarray(cmd.v_desired_rad_s)
+    tq = np.asarray(cmd.max_torque_nm)
+    assert v.shape == tq.shape == (2, 3) and np.all(tq >= 0)
+    assert v[L, 2] < 0 < v[R, 2]  # (i): −w·angle
+    np.testing.assert_allclose(tq[:, 2], C.T_SCALE_NM[2] / C.V_SCALE_RAD_S[2] * np.abs(v[:, 2]))
+
+
+# --- the hand-set genome on the nominal body ---------------------------------------------------
+
+
+def _rollout(m, genes, push_n, n_steps):
+    """n_steps of body.step with the controller; push_n along +x on the torso for t ∈ [1, 2) s."""
+    params = controller.from_genes(genes)
+    d0 = mjx.forward(m, mjx.make_data(m))
+
+    def f(carry, i):
+        d, st = carry
+        st, cmd = controller.step(params, st, body.read_sensors(m, d))
+        t = i * body.TIMESTEP_S
+        xf = jnp.zeros((m.nbody, 6)).at[body.TORSO, 0].set(jnp.where((t >= 1) & (t < 2), push_n, 0))
+        d, _ = body.step(m, d, cmd.v_desired_rad_s, cmd.max_torque_nm, xf)
+        return (d, st), (d.qpos, d.qvel, d.xpos[body.TORSO, 2], controller.stance(st))
+
+    _, trace = jax.lax.scan(f, (d0, controller.init_state(jax.random.PRNGKey(0))),
+                            jnp.arange(n_steps))  # fmt: skip
+    return trace
+
+
+@pytest.fixture(scope="module")
+def rollout_fn():
+    return jax.jit(_rollout, static_argnums=(3,))
+
+
+def test_handset_stands_for_10_seconds(base_model, rollout_fn):
+    qpos, qvel, hip_h, stance = (np.asarray(x) for x in
+                                 rollout_fn(base_model, jnp.asarray(controller.handset()), 0.0,
+                                            2000))  # fmt: skip
+    stand = float(body.nominal().standing_hip_height_m())
+    assert np.all(np.isfinite(qpos)) and np.all(np.isfinite(qvel))
+    assert hip_h.min() > 0.85 * stand
+    assert np.abs(qpos[:, 2]).max() < 0.5
+    # it stands still on both feet: no step, no drift
+    assert np.all(stance[:, L] > 0.5)
+    assert abs(qpos[-1, 0]) < 0.05 and np.abs(qvel[-200:, 0]).max() < 0.05
+
+
+@pytest.mark.parametrize("push_n", [15.0, -15.0])
+def test_handset_absorbs_a_small_push_without_stepping(base_model, rollout_fn, push_n):
+    qpos, _, hip_h, stance = (np.asarray(x) for x in
+                              rollout_fn(base_model, jnp.asarray(controller.handset()), push_n,
+                                         2000))  # fmt: skip
+    assert hip_h.min() > 0.95 * float(body.nominal().standing_hip_height_m())
+    assert np.abs(qpos[:, 2]).max() < 0.2 and np.all(stance[:, L] > 0.5)

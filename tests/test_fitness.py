@@ -1,0 +1,75 @@
+"""Equation (2) and the population evaluation: one compile, NaN isolation, worse-of-two, mean."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from tangojax import fitness, genome, sim
+
+CFG = fitness.EvalConfig(trials=2, episode_seconds=0.3)
+
+
+def result(**kw):
+    base = dict(seconds_walked=10.0, fell=False, diverged=False, mean_torque_nm=1.0,
+                mean_abs_hip_acc_z_m_s2=0.5, mean_abs_pitch_rad=0.25, mean_push_force_n=3.0,
+                torque_integral_nms=0.0, mechanical_work_j=0.0, steps_forward=0.0,
+                steps_backward=0.0, distance_m=0.0, mean_velocity_m_s=0.0)  # fmt: skip
+    base.update(kw)
+    return sim.Result(**{k: jnp.asarray(v) for k, v in base.items()})
+
+
+def test_equation_2_on_known_inputs():
+    f = float(fitness.fitness_from_result(result()))
+    assert f == pytest.approx(10.0 / 2.0 / 1.5 / 1.25 / 4.0)
+    assert float(fitness.fitness_from_result(result(seconds_walked=0.0))) == 0.0
+    assert float(fitness.fitness_from_result(result(diverged=True))) == 0.0
+    assert float(fitness.fitness_from_result(result(mean_torque_nm=float("nan")))) == 0.0
+
+
+@pytest.fixture(scope="module")
+def evaluate():
+    return fitness.make_evaluate(CFG)
+
+
+def population(n=3, seed=0):
+    rng = np.random.default_rng(seed)
+    g = np.tile(genome.handset(), (n, 1))
+    g[1:] = np.clip(g[1:] + rng.uniform(-0.1, 0.1, g[1:].shape), 0, 1)
+    return jnp.asarray(g, jnp.float32)
+
+
+def test_population_evaluation(evaluate):
+    genomes = population()
+    fit, res = evaluate(jax.random.PRNGKey(0), genomes)
+    assert fit.shape == (3,) and res.seconds_walked.shape == (3, CFG.trials, 2)
+    per_dir = np.asarray(fitness.fitness_from_result(res))
+    np.testing.assert_allclose(np.asarray(fit), per_dir.min(axis=2).mean(axis=1), rtol=1e-6)
+    # forward trials are pushed forward, backward ones backward; all individuals meet the same
+    sc = fitness.trial_scenarios(jax.random.PRNGKey(0), genomes, CFG)
+    v = np.asarray(sc.target_velocity_m_s).reshape(3, CFG.trials, 2)
+    assert np.all(v[..., 0] > 0) and np.all(v[..., 1] < 0)
+    assert np.all(np.abs(v) >= CFG.min_speed_m_s) and np.all(np.abs(v) <= CFG.max_speed_m_s)
+    np.testing.assert_array_equal(v[0], v[2])
+
+
+def test_nan_individual_gets_zero_and_others_are_bit_identical(evaluate):
+    genomes = population()
+    clean, _ = evaluate(jax.random.PRNGKey(1), genomes)
+    dirty, res = evaluate(jax.random.PRNGKey(1), genomes.at[1, 0].set(jnp.nan))
+    assert float(dirty[1]) == 0.0 and bool(np.all(res.diverged[1]))
+    np.testing.assert_array_equal(np.asarray(dirty)[[0, 2]], np.asarray(clean)[[0, 2]])
+
+
+def test_evaluation_compiles_once(evaluate):
+    evaluate(jax.random.PRNGKey(2), population(seed=1))
+    n = evaluate._cache_size()
+    evaluate(jax.random.PRNGKey(3), population(seed=2))
+    assert evaluate._cache_size() == n == 1
+
+
+def test_bad_config_is_refused():
+    with pytest.raises(ValueError, match="trials"):
+        fitness.make_evaluate(fitness.EvalConfig(trials=0))
+    with pytest.raises(ValueError, match="episode_seconds"):
+        fitness.make_evaluate(fitness.EvalConfig(episode_seconds=0))

@@ -1,0 +1,90 @@
+"""Pushed-walk rollout: falling time, push controller, step counter, noise e = 0, NaN isolation."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from mujoco import mjx
+
+from tangojax import body, fitness, genome, sim
+
+CFG = sim.SimConfig(seconds=2.0, record_every=1)
+
+
+@pytest.fixture(scope="module")
+def traced():
+    """jit(rollout) with a per-step trace, compiled once for this module."""
+    return jax.jit(lambda m, sc: sim.rollout(m, sc, CFG))
+
+
+def falling_genes():
+    # a controller that commands nothing: all output scales at the bottom of their ranges
+    g = genome.handset().copy()
+    g[body.NUM_GENES :] = 0.0
+    return g
+
+
+def test_fall_time_equals_seconds_walked(base_model, traced):
+    sc = sim.scenario(falling_genes(), jax.random.PRNGKey(0), 0.3)
+    res, tr = traced(base_model, sc)
+    alive = np.asarray(tr.alive)
+    assert not alive[-1], "this genome should fall within 2 s"
+    t_fall = float(np.asarray(tr.time_s)[np.argmin(alive)])
+    assert bool(res.fell) and not bool(res.diverged)
+    assert float(res.seconds_walked) == pytest.approx(t_fall, abs=1e-6)
+    f = float(fitness.fitness_from_result(res))
+    assert np.isfinite(f) and 0 < f < 0.01 * CFG.seconds
+
+
+def test_push_controller_reaches_target_on_rigid_body(base_model, traced):
+    """Joints welded (huge armature), no gravity, no contacts: a 42 kg mass under the PI push."""
+    m = base_model
+    arm = jnp.asarray(m.dof_armature).at[3:].set(1e9)
+    flags = m.opt.disableflags | mjx.DisableBit.CONTACT | mjx.DisableBit.GRAVITY
+    rigid = m.replace(dof_armature=arm, opt=m.opt.replace(disableflags=flags))
+    for target in (0.25, -0.15):
+        sc = sim.scenario(genome.handset(), jax.random.PRNGKey(1), target)
+        res, tr = traced(rigid, sc)
+        v = np.asarray(tr.torso_vel_m_s)
+        assert v[-1] == pytest.approx(target, rel=0.01)  # within 1 % after 2 s
+        assert np.all(np.abs(v) <= abs(target) * 1.01)  # no overshoot
+        assert float(res.mean_push_force_n) > 0
+
+
+def test_step_counter_counts_scripted_gait():
+    """Alternating touchdowns every 0.4 s, landing foot 0.2 m ahead: one forward step each."""
+    w = 400.0
+    dt = body.TIMESTEP_S
+    fs = sim.FootState(jnp.zeros(2, bool), jnp.zeros(2), jnp.zeros(2))
+    det = jax.jit(sim.detect_steps)
+    x = np.array([0.0, 0.0])
+    n_expected = 0
+    for k in range(int(4.0 / dt)):
+        t = k * dt
+        phase = int(t / 0.4)
+        swing = phase % 2  # this foot is in the air for the first 0.3 s of the phase
+        ff = np.array([w / 2, w / 2])
+        if (t % 0.4) < 0.3 and phase > 0:
+            ff[swing] = 0.0
+            x[swing] = x[1 - swing] + 0.2  # swings ahead
+        if phase > 0 and abs((t % 0.4) - 0.3) < dt / 2:
+            n_expected += 1
+        fs = det(fs, jnp.asarray(ff), jnp.asarray(x), w, 1.0)
+    assert n_expected == 9
+    assert float(fs.steps[0]) == n_expected and float(fs.steps[1]) == 0
+    # the same gait walked backwards counts backward steps; a short hop (< MIN_AIR_S) counts none
+    fs2 = sim.FootState(jnp.ones(2, bool).at[1].set(False), jnp.array([1.0, 0.0]), jnp.zeros(2))
+    fs2 = det(fs2, jnp.array([w, w]), jnp.array([-0.3, 0.0]), w, 1.0)
+    assert float(fs2.steps[1]) == 1
+    fs3 = sim.FootState(jnp.ones(2, bool).at[1].set(False), jnp.array([0.02, 0.0]), jnp.zeros(2))
+    assert float(det(fs3, jnp.array([w, w]), jnp.array([0.3, 0.0]), w, 1.0).steps.sum()) == 0
+
+
+def test_zero_noise_is_exactly_the_noiseless_rollout(base_model):
+    cfg_noisy = sim.SimConfig(seconds=0.3, noise=True)
+    cfg_clean = sim.SimConfig(seconds=0.3, noise=False)
+    sc = sim.scenario(genome.handset(), jax.random.PRNGKey(5), 0.2, 0.0, 0.0)
+    a, _ = jax.jit(lambda s: sim.rollout(base_model, s, cfg_noisy))(sc)
+    b, _ = jax.jit(lambda s: sim.rollout(base_model, s, cfg_clean))(sc)
+    for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b), strict=True):
+        np.testing.assert_array_equal(np.asarray(x), np.asarray(y))

@@ -1,0 +1,250 @@
+"""experiments/tango.py end to end (sphere problem): files, resume, SIGTERM, bad input."""
+
+import importlib.util
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SCRIPT = ROOT / "experiments" / "tango.py"
+TINY = ["--problem", "sphere", "--genes", "5", "--islands", "2", "--pop", "8", "--seed", "3",
+        "--chunk", "4", "--checkpoint-every", "4", "--no-progress"]  # fmt: skip
+ENV = {**os.environ, "JAX_PLATFORMS": "cpu"}
+
+
+def _spawn(*args, cache=None):
+    # A shared persistent compilation cache lets later processes skip the XLA compile.
+    env = (
+        ENV
+        if cache is None
+        else {
+            **ENV,
+            "JAX_COMPILATION_CACHE_DIR": str(cache),
+            "JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS": "0",
+        }
+    )
+    return subprocess.Popen(
+        [sys.executable, str(SCRIPT), *map(str, args)],
+        cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+
+
+def _finish(proc, timeout=120):
+    out, err = proc.communicate(timeout=timeout)
+    return proc.returncode, out, err
+
+
+def _metrics(path):
+    return [{k: v for k, v in json.loads(ln).items() if k != "wall_s"} for ln in open(path)]
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """A: 12 generations straight. B: 8 generations, then --resume to 12. C: SIGTERM'd."""
+    base = tmp_path_factory.mktemp("cli")
+    a, b, c, cache = base / "a", base / "b", base / "c", base / "jax_cache"
+    ra = _finish(_spawn(*TINY, "--generations", 12, "--out", a, cache=cache))
+    pb = _spawn(*TINY, "--generations", 8, "--out", b, cache=cache)
+    pc = _spawn(*TINY, "--generations", 10**7, "--out", c, cache=cache)
+    rb = _finish(pb)
+    pb2 = _spawn(*TINY, "--generations", 12, "--out", b, "--resume", cache=cache)
+    deadline = time.time() + 90
+    while time.time() < deadline and pc.poll() is None:
+        metrics = c / "metrics.jsonl"
+        if metrics.exists() and len(metrics.read_text().splitlines()) >= 5:
+            break
+        time.sleep(0.05)
+    pc.send_signal(signal.SIGTERM)
+    return {"a": (a, ra), "b": (b, rb), "b2": (b, _finish(pb2)), "c": (c, _finish(pc))}
+
+
+def test_tiny_run_writes_every_file(runs):
+    out, (rc, stdout, stderr) = runs["a"]
+    assert rc == 0, stderr
+    config = json.loads((out / "config.json").read_text())
+    assert config["ga"]["pop"] == 8 and config["run"] == {"seed": 3, "problem": "sphere",
+                                                         "genes": 5}  # fmt: skip
+    rows = [json.loads(ln) for ln in open(out / "metrics.jsonl")]
+    assert [r["generation"] for r in rows] == list(range(12))
+    for key in ("best_fitness", "mean_fitness", "mutation", "wall_s"):
+        assert all(isinstance(r[key], float) for r in rows), key
+    assert rows[-1]["best_so_far"] >= rows[0]["best_fitness"]
+    assert sorted(int(p.name) for p in (out / "checkpoints").iterdir()) == [4, 8, 12]
+    champ = np.load(out / "champion.npz")
+    assert champ["genes"].shape == (5,) and float(champ["fitness"]) == rows[-1]["best_so_far"]
+    assert str(champ["problem"]) == "sphere" and int(champ["seed"]) == 3
+    assert 0 <= int(champ["generation"]) < 12
+    # Quick feedback on CPU: the first generation, an ETA, and how to go faster.
+    assert "gen 1/12" in stdout and "ETA" in stdout and "hint" in stdout
+
+
+def test_resume_equals_uninterrupted_run(runs):
+    (a, _), (b, (rc1, _, err1)), (_, (rc2, out2, err2)) = runs["a"], runs["b"], runs["b2"]
+    assert rc1 == 0 and rc2 == 0, err1 + err2
+    assert "resumed from generation 8" in out2
+    assert _metrics(a / "metrics.jsonl") == _metrics(b / "metrics.jsonl")
+    ca, cb = np.load(a / "champion.npz"), np.load(b / "champion.npz")
+    for key in ("genes", "fitness", "generation"):
+        np.testing.assert_array_equal(ca[key], cb[key])
+    # Final populations identical too (the checkpoints hold them).
+    from tangojax import checkpoint, ga
+
+    cfg = ga.GAConfig(islands=2, pop=8)
+    sa = checkpoint.restore_latest(a / "checkpoints", cfg)
+    sb = checkpoint.restore_latest(b / "checkpoints", cfg)
+    np.testing.assert_array_equal(sa.genomes, sb.genomes)
+    np.testing.assert_array_equal(sa.key, sb.key)
+
+
+def test_sigterm_finishes_the_chunk_saves_and_exits_zero(runs):
+    out, (rc, stdout, stderr) = runs["c"]
+    assert rc == 0, stderr
+    assert "stopped at generation" in stdout
+    n = len((out / "metrics.jsonl").read_text().splitlines())
+    assert n >= 5
+    steps = [int(p.name) for p in (out / "checkpoints").iterdir()]
+    assert max(steps) == n  # the checkpoint holds exactly what was logged
+    assert (out / "champion.npz").exists()
+
+
+# ----------------------------------------------------------------------------- bad input
+
+
+def _load_tango():
+    spec = importlib.util.spec_from_file_location("tango_cli", SCRIPT)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.fixture(scope="module")
+def tango():
+    return _load_tango()
+
+
+@pytest.mark.parametrize(
+    "args, flag",
+    [
+        (["--pop", "0"], "--pop"),
+        (["--islands", "0"], "--islands"),
+        (["--pop", "abc"], "--pop"),
+        (["--generations", "-5"], "--generations"),
+        (["--episode-seconds", "0"], "--episode-seconds"),
+        (["--trials", "0"], "--trials"),
+        (["--trials", "3"], "--trials"),  # sphere takes no trials
+        (["--strategy", "NoSuchES"], "--strategy"),
+        (["--strategy", "OpenES", "--pop", "7"], "--pop"),
+        (["--resume"], "--resume"),  # nothing to resume
+    ],
+)
+def test_bad_input_is_one_line_naming_the_flag_and_creates_nothing(
+    tango, tmp_path, capsys, args, flag
+):
+    out = tmp_path / "new"
+    rc = tango.main(["--problem", "sphere", "--out", str(out), *args])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc != 0
+    assert len(err) == 1 and flag in err[0] and err[0].startswith("tango.py: error:"), err
+    assert not out.exists()
+
+
+def test_changed_config_on_resume_is_refused_and_leaves_the_run_alone(tango, runs, capsys):
+    out, _ = runs["a"]
+    before = {p: p.stat().st_mtime_ns for p in out.rglob("*")}
+    for args, flag in ((["--pop", "9"], "--pop"), (["--seed", "4"], "--seed"),
+                       (["--genes", "6"], "--genes")):  # fmt: skip
+        argv = list(TINY)
+        i = argv.index(args[0])
+        argv[i + 1] = args[1]
+        rc = tango.main([*argv, "--out", str(out), "--resume", "--generations", "12"])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert rc != 0 and len(err) == 1 and flag in err[0], err
+    assert before == {p: p.stat().st_mtime_ns for p in out.rglob("*")}
+    # Starting afresh on top of an existing run needs --force.
+    rc = tango.main([*TINY, "--out", str(out), "--generations", "12"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc != 0 and len(err) == 1 and "--resume" in err[0] and "--force" in err[0]
+
+
+def test_bad_input_as_a_real_process_prints_no_traceback(tmp_path):
+    out = tmp_path / "x"
+    procs = [_spawn("--problem", "sphere", "--pop", "abc", "--out", out),
+             _spawn("--problem", "sphere", "--resume", "--out", out)]  # fmt: skip
+    for p in procs:
+        rc, stdout, stderr = _finish(p)
+        assert rc == 2 and stdout == "" and len(stderr.strip().splitlines()) == 1, stderr
+        assert "Traceback" not in stderr
+    assert not out.exists()
+
+
+# ----------------------------------------------------------------------------- biped hook
+
+
+def _fake_fitness_module():
+    """Stand-in with tangojax.fitness's API (EvalConfig, NUM_GENES, make_fitness_fn)."""
+    import dataclasses
+    import types
+
+    import jax.numpy as jnp
+
+    @dataclasses.dataclass(frozen=True)
+    class EvalConfig:
+        trials: int = 10
+        episode_seconds: float = 20.0
+        push_force: float = 3.0
+
+    def make_fitness_fn(cfg):
+        def fitness_fn(key, genomes):
+            return -cfg.trials * jnp.sum((genomes - 0.3) ** 2, axis=-1)
+
+        return fitness_fn
+
+    mod = types.ModuleType("tangojax.fitness")
+    mod.EvalConfig, mod.NUM_GENES, mod.make_fitness_fn = EvalConfig, 6, make_fitness_fn
+    return mod
+
+
+def test_biped_problem_uses_tangojax_fitness_and_records_its_eval_config(
+    tango, tmp_path, monkeypatch, capsys
+):
+    import tangojax
+
+    fake = _fake_fitness_module()
+    monkeypatch.setitem(sys.modules, "tangojax.fitness", fake)
+    monkeypatch.setattr(tangojax, "fitness", fake, raising=False)
+    out = tmp_path / "biped"
+    argv = ["--problem", "biped", "--trials", "2", "--episode-seconds", "1.5", "--islands", "1",
+            "--pop", "4", "--seed", "1", "--out", str(out), "--no-progress"]  # fmt: skip
+    assert tango.main([*argv, "--generations", "2"]) == 0
+    champ = np.load(out / "champion.npz")
+    assert champ["genes"].shape == (6,) and str(champ["problem"]) == "biped"
+    assert int(champ["eval_trials"]) == 2 and float(champ["eval_episode_seconds"]) == 1.5
+    assert float(champ["eval_push_force"]) == 3.0  # defaults are recorded too
+    assert json.loads(str(champ["eval_config_json"]))["trials"] == 2
+    config = json.loads((out / "config.json").read_text())
+    assert config["eval"]["episode_seconds"] == 1.5 and config["num_genes"] == 6
+    capsys.readouterr()
+    # Changing the evaluation on resume is refused, naming the flag.
+    argv[argv.index("--trials") + 1] = "3"
+    assert tango.main([*argv, "--generations", "3", "--resume"]) != 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--trials" in err[0], err
+
+
+def test_biped_without_tangojax_fitness_is_a_one_line_error(tango, tmp_path, monkeypatch, capsys):
+    import tangojax
+
+    monkeypatch.setitem(sys.modules, "tangojax.fitness", None)  # import now fails
+    monkeypatch.delattr(tangojax, "fitness", raising=False)
+    out = tmp_path / "none"
+    assert tango.main(["--problem", "biped", "--out", str(out)]) != 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--problem" in err[0] and "tangojax.fitness" in err[0], err
+    assert not out.exists()
