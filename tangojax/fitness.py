@@ -27,6 +27,7 @@ class EvalConfig:
     episode_seconds: float = 10.0
     min_speed_m_s: float = 0.1  # desired speeds are drawn uniformly from [min, max]
     max_speed_m_s: float = 0.3
+    fitness_units: str = "body"  # units of p, z, f in equation (2): "body" or "si" (see below)
     internal_noise: float = 0.0  # e of equation (3) during evolution (fraction)
     external_noise: float = 0.0  # e of equation (4) during evolution (fraction)
 
@@ -41,19 +42,28 @@ class EvalConfig:
             raise ValueError(f"episode_seconds must be > 0, got {self.episode_seconds}")
         if not 0 <= self.min_speed_m_s <= self.max_speed_m_s:
             raise ValueError("min_speed_m_s must be ≥ 0 and ≤ max_speed_m_s")
+        if self.fitness_units not in ("body", "si"):
+            raise ValueError(f"fitness_units must be 'body' or 'si', got {self.fitness_units!r}")
         if self.internal_noise < 0 or self.external_noise < 0:
             raise ValueError("noise levels must be ≥ 0")
 
 
-def fitness_from_result(r: sim.Result) -> jax.Array:
-    """Equation (2): t · 1/(1+p) · 1/(1+z) · 1/(1+x) · 1/(1+f); 0 for a diverged walk."""
-    f = (
-        r.seconds_walked
-        / (1.0 + r.mean_torque_nm)
-        / (1.0 + r.mean_abs_hip_acc_z_m_s2)
-        / (1.0 + r.mean_abs_pitch_rad)
-        / (1.0 + r.mean_push_force_n)
-    )
+def fitness_from_result(r: sim.Result, units: str = "body") -> jax.Array:
+    """Equation (2): t · 1/(1+p) · 1/(1+z) · 1/(1+x) · 1/(1+f); 0 for a diverged walk.
+
+    The paper leaves the units of p, z and f open (ODE units). With `units="si"` they are N·m,
+    m/s² and N; then p ≈ 10²–10³ swamps t and evolution learns to fall at once with slack joints.
+    `units="body"` (default) measures each against the body itself, keeping the equation's form:
+    p / (m·g·h) (torque per the torque gravity exerts on the body at hip height h), z / g,
+    f / (m·g); x is in radians either way.
+    """
+    p, z, f = r.mean_torque_nm, r.mean_abs_hip_acc_z_m_s2, r.mean_push_force_n
+    if units == "body":
+        weight = r.body_mass_kg * sim.GRAVITY_M_S2
+        p, z, f = p / (weight * r.hip_height_m), z / sim.GRAVITY_M_S2, f / weight
+    elif units != "si":
+        raise ValueError(f"units must be 'body' or 'si', got {units!r}")
+    f = r.seconds_walked / (1.0 + p) / (1.0 + z) / (1.0 + r.mean_abs_pitch_rad) / (1.0 + f)
     return jnp.where(r.diverged | ~jnp.isfinite(f), 0.0, f)
 
 
@@ -94,7 +104,7 @@ def make_evaluate(cfg: EvalConfig, base_model=None):
         sc = trial_scenarios(key, genomes, cfg)
         res, _ = jax.vmap(lambda s: sim.rollout(m, s, scfg))(sc)
         res = jax.tree.map(lambda a: a.reshape((genomes.shape[0], cfg.trials, 2)), res)
-        per_dir = fitness_from_result(res)
+        per_dir = fitness_from_result(res, cfg.fitness_units)
         fit = per_dir.min(axis=2).mean(axis=1)  # worse direction, averaged over trials
         return fit, res
 

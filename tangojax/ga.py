@@ -1,8 +1,7 @@
-"""Island, geographically distributed GA of the paper (§3), plus an evosax drop-in.
+"""Island, geographically distributed GA of the paper (§3); `strategy` swaps in evosax (`es`).
 
 Fitness is HIGHER IS BETTER everywhere in this module. Non-finite fitness (NaN, ±inf) counts as
--inf: the worst possible, never a parent, never the best-so-far. evosax minimises, so its
-strategies are told the negated fitness.
+-inf: the worst possible, never a parent, never the best-so-far.
 
 Array axes: genomes ``(islands, pop, genes)`` in [0, 1], fitness ``(islands, pop)``. Inside an
 island the ``pop`` axis is a ring: cell ``i`` mates only within ``i-r .. i+r`` (mod pop) and its
@@ -17,7 +16,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import inspect
 from collections.abc import Callable
 from typing import Any
 
@@ -25,6 +23,10 @@ import jax
 import jax.numpy as jnp
 from flax import struct
 from jax import lax
+
+from tangojax import es
+from tangojax.es import check_strategy as check_strategy  # re-exported (public API)
+from tangojax.es import resolve_strategy as resolve_strategy
 
 FitnessFn = Callable[[jax.Array, jax.Array], jax.Array]
 
@@ -241,59 +243,6 @@ def migrate(genomes: jax.Array, fitness: jax.Array, n: int) -> tuple[jax.Array, 
     return new_g, new_f
 
 
-def _evosax_algorithms() -> dict:
-    from evosax.algorithms import algorithms
-
-    return algorithms
-
-
-def resolve_strategy(name: str) -> str:
-    """Canonical evosax name for `name` (case/underscore-insensitive, e.g. OpenES -> Open_ES)."""
-    algos = _evosax_algorithms()
-    norm = lambda s: s.lower().replace("_", "").replace("-", "")  # noqa: E731
-    for key, cls in algos.items():
-        if name == key or norm(name) in (norm(key), norm(cls.__name__)):
-            return key
-    raise ValueError(f"unknown strategy {name!r}; use 'paper' or one of: {', '.join(algos)}")
-
-
-def check_strategy(name: str, pop: int) -> str:
-    """Resolve `name` and check it can run here with `pop` per island; ValueError if not."""
-    key = resolve_strategy(name)
-    cls = _evosax_algorithms()[key]
-    required = [
-        p.name
-        for p in list(inspect.signature(cls.__init__).parameters.values())[1:]
-        if p.default is inspect.Parameter.empty and p.name not in ("population_size", "solution")
-    ]
-    if required:
-        raise ValueError(f"strategy {key!r} needs extra arguments ({', '.join(required)})")
-    if key in ("Open_ES", "SV_Open_ES") and pop % 2:
-        raise ValueError(f"pop must be even for strategy {key!r} (antithetic pairs), got {pop}")
-    return key
-
-
-def _make_algo(cfg: GAConfig, num_genes: int):
-    """(algorithm, params, population_based) for cfg.strategy, search std/lr from cfg."""
-    import optax
-
-    key = check_strategy(cfg.strategy, cfg.pop)
-    cls = _evosax_algorithms()[key]
-    kwargs = {}
-    sig = inspect.signature(cls.__init__).parameters
-    if "std_schedule" in sig:
-        kwargs["std_schedule"] = optax.constant_schedule(cfg.es_std)
-    if "optimizer" in sig:
-        kwargs["optimizer"] = optax.adam(cfg.es_lr)
-    algo = cls(population_size=cfg.pop, solution=jnp.zeros(num_genes), **kwargs)
-    params = algo.default_params
-    if hasattr(params, "std_init"):
-        params = params.replace(std_init=cfg.es_std)
-    from evosax.algorithms.population_based.base import PopulationBasedAlgorithm
-
-    return algo, params, isinstance(algo, PopulationBasedAlgorithm)
-
-
 def _strong(tree):
     """Drop weak types so init, step output and restored checkpoints share one jit cache key."""
     return jax.tree.map(lambda x: jnp.asarray(x, dtype=jnp.asarray(x).dtype), tree)
@@ -328,15 +277,7 @@ def _init(key: jax.Array, cfg: GAConfig, num_genes: int, seed_genome) -> GAState
     else:
         genomes = mutate(k_genomes, jnp.broadcast_to(seed_genome, shape), cfg.mutation_init)
         genomes = genomes.at[:, 0].set(seed_genome)
-    es_state = None
-    if cfg.strategy != PAPER:
-        algo, params, population_based = _make_algo(cfg, num_genes)
-        keys = jax.random.split(k_es, cfg.islands)
-        if population_based:  # fitness unknown yet: +inf is evosax's worst
-            unknown = jnp.full((cfg.islands, cfg.pop), jnp.inf)
-            es_state = jax.vmap(algo.init, (0, 0, 0, None))(keys, genomes, unknown, params)
-        else:  # distribution centred on a random point per island
-            es_state = jax.vmap(algo.init, (0, 0, None))(keys, genomes[:, 0], params)
+    es_state = None if cfg.strategy == PAPER else es.init(k_es, cfg, genomes)
     f32 = jnp.float32
     state = GAState(
         genomes=genomes,
@@ -415,27 +356,15 @@ def _paper_step(cfg: GAConfig, fitness_fn: FitnessFn):
     return step
 
 
-def _evosax_step(cfg: GAConfig, fitness_fn: FitnessFn, num_genes: int):
-    algo, params, population_based = _make_algo(cfg, num_genes)
+def _es_step(cfg: GAConfig, fitness_fn: FitnessFn, num_genes: int):
+    algo = es.make_algo(cfg, num_genes)
 
     def step(state: GAState) -> tuple[GAState, Metrics]:
         key, k_ask, k_eval, k_tell = jax.random.split(jax.random.wrap_key_data(state.key), 4)
-        ask_keys = jax.random.split(k_ask, cfg.islands)
-        raw, es = jax.vmap(algo.ask, (0, 0, None))(ask_keys, state.es_state, params)
-        genomes = jnp.clip(raw, 0.0, 1.0)  # the search box is [0, 1]^genes
+        genomes, es_state = es.ask(algo, k_ask, state.es_state)
         fitness = _evaluate(fitness_fn, k_eval, genomes)
-        # evosax minimises: tell -fitness; invalid -> just worse than the worst valid.
-        loss = -fitness
-        finite = jnp.isfinite(loss)
-        worst = jnp.max(jnp.where(finite, loss, -jnp.inf), axis=1, keepdims=True)
-        loss = jnp.where(finite, loss, jnp.where(jnp.isfinite(worst), worst + 1.0, 0.0))
-        # Tell the clipped genomes that were evaluated (Lamarckian repair). Telling the raw
-        # samples lets a mean drift out of the box where clipped fitness is flat in that
-        # gene, and distribution-based strategies then stall there (seen with CMA-ES).
-        tell_keys = jax.random.split(k_tell, cfg.islands)
-        es, _ = jax.vmap(algo.tell, (0, 0, 0, 0, None))(tell_keys, genomes, loss, es, params)
-        std = jnp.mean(es.std) if hasattr(es, "std") else jnp.nan
-        return _finish(state.replace(es_state=es), genomes, fitness, key, std)
+        es_state, std = es.tell(algo, k_tell, genomes, fitness, es_state)
+        return _finish(state.replace(es_state=es_state), genomes, fitness, key, std)
 
     return step
 
@@ -455,7 +384,7 @@ def make_step(cfg: GAConfig, fitness_fn: FitnessFn, *, jit: bool = True):
         def step(state):
             g = state.genomes.shape[-1]
             if g not in built:
-                built[g] = _evosax_step(cfg, fitness_fn, g)
+                built[g] = _es_step(cfg, fitness_fn, g)
             return built[g](state)
 
     return jax.jit(step) if jit else step

@@ -85,6 +85,8 @@ class Result:
     steps_backward: jax.Array  # touchdowns behind the other
     distance_m: jax.Array  # signed hip displacement while walking
     mean_velocity_m_s: jax.Array  # distance / seconds walked
+    body_mass_kg: jax.Array  # total mass of this (noisy, loaded) body
+    hip_height_m: jax.Array  # its standing hip height
 
 
 @struct.dataclass
@@ -247,6 +249,8 @@ def rollout(base_model: mjx.Model, sc: Scenario, cfg: SimConfig):
         steps_backward=c.feet.steps[1],
         distance_m=distance,
         mean_velocity_m_s=distance / walked,
+        body_mass_kg=params.total_mass_kg(),
+        hip_height_m=stand_h,
     )
     return res, trace
 

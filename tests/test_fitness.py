@@ -14,14 +14,21 @@ def result(**kw):
     base = dict(seconds_walked=10.0, fell=False, diverged=False, mean_torque_nm=1.0,
                 mean_abs_hip_acc_z_m_s2=0.5, mean_abs_pitch_rad=0.25, mean_push_force_n=3.0,
                 torque_integral_nms=0.0, mechanical_work_j=0.0, steps_forward=0.0,
-                steps_backward=0.0, distance_m=0.0, mean_velocity_m_s=0.0)  # fmt: skip
+                steps_backward=0.0, distance_m=0.0, mean_velocity_m_s=0.0, body_mass_kg=40.0,
+                hip_height_m=0.5)  # fmt: skip
     base.update(kw)
     return sim.Result(**{k: jnp.asarray(v) for k, v in base.items()})
 
 
 def test_equation_2_on_known_inputs():
-    f = float(fitness.fitness_from_result(result()))
+    f = float(fitness.fitness_from_result(result(), "si"))
     assert f == pytest.approx(10.0 / 2.0 / 1.5 / 1.25 / 4.0)
+    w = 40.0 * 9.81  # body units: p / (m g h), z / g, f / (m g)
+    f = float(fitness.fitness_from_result(result()))
+    expected = 10.0 / (1 + 1.0 / (w * 0.5)) / (1 + 0.5 / 9.81) / 1.25 / (1 + 3.0 / w)
+    assert f == pytest.approx(expected)
+    with pytest.raises(ValueError, match="units"):
+        fitness.fitness_from_result(result(), "furlongs")
     assert float(fitness.fitness_from_result(result(seconds_walked=0.0))) == 0.0
     assert float(fitness.fitness_from_result(result(diverged=True))) == 0.0
     assert float(fitness.fitness_from_result(result(mean_torque_nm=float("nan")))) == 0.0
@@ -43,7 +50,7 @@ def test_population_evaluation(evaluate):
     genomes = population()
     fit, res = evaluate(jax.random.PRNGKey(0), genomes)
     assert fit.shape == (3,) and res.seconds_walked.shape == (3, CFG.trials, 2)
-    per_dir = np.asarray(fitness.fitness_from_result(res))
+    per_dir = np.asarray(fitness.fitness_from_result(res, CFG.fitness_units))
     np.testing.assert_allclose(np.asarray(fit), per_dir.min(axis=2).mean(axis=1), rtol=1e-6)
     # forward trials are pushed forward, backward ones backward; all individuals meet the same
     sc = fitness.trial_scenarios(jax.random.PRNGKey(0), genomes, CFG)

@@ -33,7 +33,7 @@ def test_fall_time_equals_seconds_walked(base_model, traced):
     assert bool(res.fell) and not bool(res.diverged)
     assert float(res.seconds_walked) == pytest.approx(t_fall, abs=1e-6)
     f = float(fitness.fitness_from_result(res))
-    assert np.isfinite(f) and 0 < f < 0.01 * CFG.seconds
+    assert np.isfinite(f) and 0 < f < t_fall  # every factor of eq. (2) but t is below 1
 
 
 def test_push_controller_reaches_target_on_rigid_body(base_model, traced):

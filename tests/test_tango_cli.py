@@ -69,8 +69,8 @@ def test_tiny_run_writes_every_file(runs):
     out, (rc, stdout, stderr) = runs["a"]
     assert rc == 0, stderr
     config = json.loads((out / "config.json").read_text())
-    assert config["ga"]["pop"] == 8 and config["run"] == {"seed": 3, "problem": "sphere",
-                                                         "genes": 5}  # fmt: skip
+    assert config["ga"]["pop"] == 8
+    assert config["run"] == {"seed": 3, "problem": "sphere", "genes": 5, "init": "random"}
     rows = [json.loads(ln) for ln in open(out / "metrics.jsonl")]
     assert [r["generation"] for r in rows] == list(range(12))
     for key in ("best_fitness", "mean_fitness", "mutation", "wall_s"):
