@@ -3,10 +3,15 @@
     python experiments/tango.py --out runs/tango                  # paper settings, 800 gens
     python experiments/tango.py --out runs/tango --resume         # continue after a stop
     python experiments/tango.py --problem sphere --generations 50 --out /tmp/s   # smoke test
+    python experiments/tango.py --devices 8 --out runs/tango      # walks split over 8 GPUs
+    # several hosts: the same command on each, i = 0 .. N-1 (or under srun / mpirun, no flags)
+    python experiments/tango.py --coordinator HOST:PORT --num-processes N --process-id i ...
 
 Writes to --out: config.json, metrics.jsonl (one line per generation), checkpoints/,
-champion.npz (best genome + metadata). Every input is validated before anything is created;
-a bad one prints one line naming the flag and exits 2.
+champion.npz (best genome + metadata); with several processes only process 0 writes the files
+but every process writes its part of the checkpoints (--out must be on a shared file system).
+Every input is validated before anything is created; a bad one prints one line naming the flag
+and exits 2.
 """
 
 from __future__ import annotations
@@ -82,6 +87,13 @@ def _seed(s: str) -> int:
     if v >= 2**32:
         raise argparse.ArgumentTypeError(f"must be < 2**32, got {s!r}")
     return v
+
+
+def _host_port(s: str) -> str:
+    host, sep, port = s.rpartition(":")
+    if not (sep and host and port.isdigit() and 0 < int(port) < 65536):
+        raise argparse.ArgumentTypeError(f"must be HOST:PORT, got {s!r}")
+    return s
 
 
 def _float_in(lo: float, hi: float, lo_open: bool = False):
@@ -237,7 +249,67 @@ def build_parser() -> argparse.ArgumentParser:
         help="persistent XLA compilation cache folder: a --resume (or rerun) skips recompiling",
     )
     a("--no-progress", action="store_true", help="no progress bar (log lines only)")
+    a(
+        "--devices",
+        type=_positive_int,
+        default=None,
+        help="devices per process to split each generation's walks over (default: all local "
+        "devices; README: More than one GPU)",
+    )
+    a(
+        "--coordinator",
+        type=_host_port,
+        default=None,
+        metavar="HOST:PORT",
+        help="several hosts: address of process 0 for jax.distributed.initialize (under "
+        "srun / mpirun these three flags may be left out: JAX reads the cluster's environment)",
+    )
+    a("--num-processes", type=_positive_int, default=None, help="several hosts: process count")
+    a("--process-id", type=_nonneg_int, default=None, help="several hosts: this process, 0..N-1")
     return p
+
+
+def _start_distributed(args) -> None:
+    """jax.distributed.initialize from the flags or the cluster; nothing on a single host."""
+    from tangojax import shard
+
+    flags = {"--coordinator": args.coordinator, "--num-processes": args.num_processes,
+             "--process-id": args.process_id}  # fmt: skip
+    given = [f for f, v in flags.items() if v is not None]
+    missing = [f for f, v in flags.items() if v is None]
+    if given and missing and shard.cluster_processes() <= 1:
+        raise UsageError(
+            f"argument {missing[0]}: needed with {given[0]} (give --coordinator, --num-processes "
+            "and --process-id together, or launch under srun / mpirun)"
+        )
+    if None not in (args.num_processes, args.process_id) and args.process_id >= args.num_processes:
+        raise UsageError(
+            f"argument --process-id: must be < --num-processes ({args.num_processes}), "
+            f"got {args.process_id}"
+        )
+    try:
+        shard.initialize_distributed(args.coordinator, args.num_processes, args.process_id)
+    except (RuntimeError, ValueError) as e:
+        first = (str(e).strip().splitlines() or [type(e).__name__])[0]
+        msg = f"argument --coordinator: jax.distributed.initialize failed: {first}"
+        raise UsageError(msg) from None
+
+
+def _mesh(args):
+    """The device mesh (None for one device: the unchanged single-device path)."""
+    import jax
+
+    from tangojax import shard
+
+    available = jax.local_device_count()
+    if args.devices is not None and args.devices > available:
+        platform = jax.default_backend()
+        raise UsageError(
+            f"argument --devices: {args.devices} requested, but this host has only "
+            f"{available} {platform} device(s)"
+        )
+    mesh = shard.make_mesh(args.devices)
+    return mesh if shard.spans_devices(mesh) else None
 
 
 def _ga_config(args):
@@ -268,7 +340,7 @@ def _ga_config(args):
         raise UsageError(f"argument {flag}: {msg}") from None
 
 
-def _problem(args):
+def _problem(args, mesh=None):
     """-> (fitness_fn, num_genes, run_meta, eval_dict or None)."""
     from tangojax import problems
 
@@ -285,7 +357,7 @@ def _problem(args):
         eval_cfg = problems.biped_eval_config(
             trials=args.trials, episode_seconds=args.episode_seconds
         )
-        fitness_fn = problems.biped(eval_cfg)
+        fitness_fn = problems.biped(eval_cfg, mesh=mesh)
         num_genes = problems.biped_num_genes()
     except ImportError as e:
         raise UsageError(f"argument --problem: {e}") from None
@@ -344,10 +416,10 @@ def _check_out(args, cfg, run_meta, num_genes) -> None:
 
 
 def _prepare_out(args) -> Path:
-    from tangojax import evolve
+    from tangojax import evolve, shard
 
     out = Path(args.out)
-    if args.force and not args.resume:
+    if args.force and not args.resume and shard.is_writer():
         for name in (evolve.METRICS_FILE, evolve.CHAMPION_FILE, "config.json"):
             (out / name).unlink(missing_ok=True)
         shutil.rmtree(out / evolve.CHECKPOINT_DIR, ignore_errors=True)
@@ -358,8 +430,10 @@ def _prepare_out(args) -> Path:
 def main(argv: list[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
+        _start_distributed(args)  # before anything touches a device
+        mesh = _mesh(args)
         cfg = _ga_config(args)
-        fitness_fn, num_genes, run_meta, eval_dict = _problem(args)
+        fitness_fn, num_genes, run_meta, eval_dict = _problem(args, mesh)
         _check_out(args, cfg, run_meta, num_genes)
     except UsageError as e:
         print(f"{PROG}: error: {e}", file=sys.stderr)
@@ -369,9 +443,12 @@ def main(argv: list[str] | None = None) -> int:
 
     import jax
 
-    from tangojax import evolve
+    from tangojax import evolve, shard
 
+    writer = shard.is_writer()
+    say = (lambda s: print(s, flush=True)) if writer else (lambda s: None)
     out = _prepare_out(args)
+    shard.barrier("tango: --out ready")  # no process checks --out while process 0 clears it
     if args.compile_cache is not None:
         jax.config.update("jax_compilation_cache_dir", str(Path(args.compile_cache).absolute()))
         jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
@@ -385,22 +462,25 @@ def main(argv: list[str] | None = None) -> int:
         "chunk": args.chunk,
         "checkpoint_every": args.checkpoint_every,
         "backend": jax.default_backend(),
+        "devices": 1 if mesh is None else mesh.size,
+        "processes": jax.process_count(),
         "jax_version": jax.__version__,
         "written": time.strftime("%Y-%m-%dT%H:%M:%S"),
     }
-    (out / "config.json").write_text(json.dumps(config, indent=2) + "\n")
+    if writer:
+        (out / "config.json").write_text(json.dumps(config, indent=2) + "\n")
 
     n_eval = cfg.islands * cfg.pop
-    print(
+    say(
         f"{args.problem}: {cfg.islands} islands x {cfg.pop} = {n_eval} per generation, "
-        f"{num_genes} genes, strategy {cfg.strategy}, {args.generations} generations -> {out}",
-        flush=True,
+        f"{num_genes} genes, strategy {cfg.strategy}, {args.generations} generations -> {out}"
     )
+    say(f"mesh: {shard.describe(mesh)}" + _split_note(args, mesh, n_eval, eval_dict))
     if jax.default_backend() == "cpu":
         hint = "hint: running on CPU; a GPU (jax[cuda12]) is far faster"
         if args.problem == "biped":
             hint += ", or lower --trials / --episode-seconds / --pop for a quicker look"
-        print(hint, flush=True)
+        say(hint)
 
     champion_meta = {
         "problem": args.problem,
@@ -413,20 +493,33 @@ def main(argv: list[str] | None = None) -> int:
         for k, v in eval_dict.items():
             champion_meta[f"eval_{k}"] = v
     try:
-        result = _run(args, cfg, fitness_fn, num_genes, out, run_meta, champion_meta)
+        result = _run(args, cfg, fitness_fn, num_genes, out, run_meta, champion_meta, mesh)
     except KeyboardInterrupt:  # a second Ctrl-C: abort without saving this chunk
         print(f"{PROG}: aborted; the last checkpoint in {out} is intact", file=sys.stderr)
         return 130
     s = result.state
-    print(
+    say(
         f"best fitness {float(s.best_fitness):.6g} (generation {int(s.best_generation)}); "
-        f"champion -> {out / evolve.CHAMPION_FILE}",
-        flush=True,
+        f"champion -> {out / evolve.CHAMPION_FILE}"
     )
     return 0
 
 
-def _run(args, cfg, fitness_fn, num_genes, out, run_meta, champion_meta):
+def _split_note(args, mesh, n_eval, eval_dict) -> str:
+    """How the walks of a generation fall on the mesh."""
+    if mesh is None:
+        return ""
+    if args.problem != "biped" or not eval_dict or "trials" not in eval_dict:
+        return f"; {args.problem} is not split (it runs whole on every device)"
+    from tangojax import shard
+
+    walks = n_eval * eval_dict["trials"] * 2
+    padded = shard.padded_size(walks, mesh.size)
+    pad = f", padded to {padded}" if padded != walks else ""
+    return f"; {walks} walks per generation{pad}, {padded // mesh.size} per device"
+
+
+def _run(args, cfg, fitness_fn, num_genes, out, run_meta, champion_meta, mesh=None):
     from tangojax import evolve
 
     return evolve.run(
@@ -443,6 +536,7 @@ def _run(args, cfg, fitness_fn, num_genes, out, run_meta, champion_meta):
         champion_meta=champion_meta,
         progress=not args.no_progress,
         seed_genome=_seed_genome(args),
+        mesh=mesh,
     )
 
 

@@ -296,7 +296,9 @@ def base_mj_model() -> mujoco.MjModel:
 def base_model() -> mjx.Model:
     """The nominal body as an MJX model, built once."""
     with jax.ensure_compile_time_eval():
-        return mjx.put_model(base_mj_model())
+        # A local device: mjx's default, jax.devices()[0], belongs to process 0 in a multi-host
+        # run (the same device on a single host).
+        return mjx.put_model(base_mj_model(), device=jax.local_devices()[0])
 
 
 # --- apply ----------------------------------------------------------------------------------

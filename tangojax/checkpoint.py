@@ -5,6 +5,10 @@ strategy's state (evosax/optax internals included) and the PRNG key is a raw uin
 Restoring rebuilds the pytree from a fresh `ga.init` template, so the restored state has
 exactly the structure, dtypes and (non-)weak types of a live one: resume = no recompile and a
 bit-identical continuation.
+
+Several processes (`jax.distributed`): every process calls `save` and `restore_latest` with the
+same state (orbax coordinates them; process 0 writes the replicated arrays and the metadata),
+and the checkpoint folder must be on a file system that every process sees.
 """
 
 from __future__ import annotations
@@ -17,7 +21,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from tangojax import ga
+from tangojax import ga, shard
 
 MAX_TO_KEEP = 3
 
@@ -146,12 +150,19 @@ def check_compatible(
 
 
 def restore_latest(
-    directory, cfg: ga.GAConfig, *, expect: dict | None = None, num_genes: int | None = None
+    directory,
+    cfg: ga.GAConfig,
+    *,
+    expect: dict | None = None,
+    num_genes: int | None = None,
+    mesh=None,
 ) -> ga.GAState:
     """Restore the newest checkpoint in `directory` (after `check_compatible`).
 
     Raises CheckpointError when there is none, when `cfg` differs from the saved config, or
-    when a key of `expect` differs from the saved run metadata.
+    when a key of `expect` differs from the saved run metadata. With a `mesh` the arrays are
+    read onto all of its devices (every process gets its copy); the checkpoint may have been
+    written on any number of devices. The result is uncommitted either way.
     """
     import orbax.checkpoint as ocp
 
@@ -159,8 +170,11 @@ def restore_latest(
     template = ga.init(jax.random.PRNGKey(0), cfg, info["num_genes"])
     if _layout(template) != info["layout"]:
         raise CheckpointError(f"checkpoint in {directory} has an incompatible state layout")
+    target = template
+    if shard.spans_devices(mesh):  # orbax restores onto the target's sharding
+        target = shard.put_replicated(template, mesh)
     with _manager(Path(directory), create=False) as mngr:
-        args = ocp.args.Composite(state=ocp.args.StandardRestore(_leaves(template)))
+        args = ocp.args.Composite(state=ocp.args.StandardRestore(_leaves(target)))
         restored = mngr.restore(info["step"], args=args).state
     # Via host numpy: orbax returns *committed* arrays, and committed inputs give a different
     # compilation (cache) key than a fresh run's; uncommitted ones reuse the same executable.

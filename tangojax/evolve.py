@@ -3,6 +3,10 @@
 `make_run_chunk` compiles K generations into one `lax.scan`, so the host syncs only once per
 chunk. `run` loops over chunks and does the I/O: metrics.jsonl, checkpoints, champion.npz,
 a progress bar, and a clean stop on SIGTERM / Ctrl-C (finish the chunk, save, return).
+
+With a `mesh` (`tangojax.shard`) the state is replicated on every device of every process; all
+processes run the same loop and save checkpoints together (orbax needs every process), but only
+process 0 writes metrics.jsonl and champion.npz and prints.
 """
 
 from __future__ import annotations
@@ -22,28 +26,30 @@ import jax.numpy as jnp
 import numpy as np
 from jax import lax
 
-from tangojax import checkpoint, ga
+from tangojax import checkpoint, ga, shard
 
 METRICS_FILE = "metrics.jsonl"
 CHAMPION_FILE = "champion.npz"
 CHECKPOINT_DIR = "checkpoints"
 
 
-def make_run_chunk(cfg: ga.GAConfig, fitness_fn: ga.FitnessFn, k: int):
+def make_run_chunk(cfg: ga.GAConfig, fitness_fn: ga.FitnessFn, k: int, mesh=None):
     """-> run_chunk(state, n=k) -> (state, Metrics stacked on a leading (k,) axis).
 
     Runs n <= k generations (n is dynamic: one compilation serves short first/last chunks);
     rows n..k-1 of the metrics are `Metrics.empty()` (generation -1). Bit-identical to n calls
-    of `ga.make_step`. Same (cfg, fitness_fn object, k) -> the same compiled function.
+    of `ga.make_step`. Same (cfg, fitness_fn object, k, mesh) -> the same compiled function.
+    With a mesh of several devices, pass a state from `shard.put_replicated`; the outputs are
+    replicated too.
     """
     try:
         hash(fitness_fn)
     except TypeError:
-        return _make_run_chunk(cfg, fitness_fn, k)
-    return _cached_run_chunk(cfg, fitness_fn, k)
+        return _make_run_chunk(cfg, fitness_fn, k, mesh)
+    return _cached_run_chunk(cfg, fitness_fn, k, mesh)
 
 
-def _make_run_chunk(cfg: ga.GAConfig, fitness_fn: ga.FitnessFn, k: int):
+def _make_run_chunk(cfg: ga.GAConfig, fitness_fn: ga.FitnessFn, k: int, mesh=None):
     if k < 1:
         raise ValueError(f"chunk length must be >= 1, got {k}")
     step = ga.make_step(cfg, fitness_fn, jit=False)
@@ -58,13 +64,16 @@ def _make_run_chunk(cfg: ga.GAConfig, fitness_fn: ga.FitnessFn, k: int):
 
         return lax.scan(body, state, jnp.arange(k, dtype=jnp.int32))
 
-    compiled = jax.jit(chunk)
+    sharded = shard.spans_devices(mesh)
+    # Pinned replicated outputs: a state every process holds whole (host reads, orbax saves).
+    compiled = jax.jit(chunk, out_shardings=shard.replicated(mesh) if sharded else None)
 
     def run_chunk(state, n: int | None = None):
         n = k if n is None else int(n)
         if not 1 <= n <= k:
             raise ValueError(f"n must be in [1, {k}], got {n}")
-        return compiled(state, jnp.asarray(n, jnp.int32))
+        n = jnp.asarray(n, jnp.int32)
+        return compiled(state, shard.put_replicated(n, mesh) if sharded else n)
 
     run_chunk.jitted = compiled  # exposed for compile-count checks
     return run_chunk
@@ -165,34 +174,44 @@ def run(
     progress: bool = True,
     log: Callable[[str], None] | None = None,
     seed_genome=None,
+    mesh=None,
 ) -> RunResult:
     """Evolve to `generations` total, writing metrics.jsonl, checkpoints/, champion.npz.
 
     run_meta: JSON-able run settings that must not change on resume (seed, problem, ...);
     stored with each checkpoint and checked by `checkpoint.restore_latest`.
     champion_meta: extra npz entries for champion.npz (e.g. the eval config walk.py needs).
+    mesh: the devices `fitness_fn` shards over (`shard.make_mesh`); the device count may differ
+    between a run and its resume.
     """
     out = Path(out_dir)
     ckpt_dir = out / CHECKPOINT_DIR
     metrics_path = out / METRICS_FILE
     run_meta = dict(run_meta or {})
     champion_meta = {"seed": seed, "strategy": cfg.strategy, **(champion_meta or {})}
-    say = log or (lambda s: print(s, flush=True))
+    writer = shard.is_writer()
+    say = (log or (lambda s: print(s, flush=True))) if writer else (lambda s: None)
 
     wall0 = 0.0
     if resume:
-        state = checkpoint.restore_latest(ckpt_dir, cfg, expect=run_meta, num_genes=num_genes)
+        state = checkpoint.restore_latest(
+            ckpt_dir, cfg, expect=run_meta, num_genes=num_genes, mesh=mesh
+        )
         wall0 = float(checkpoint.read_metadata(ckpt_dir).get("wall_s", 0.0))
-        _truncate_metrics(metrics_path, int(state.generation))
+        if writer:
+            _truncate_metrics(metrics_path, int(state.generation))
         say(f"resumed from generation {int(state.generation)} in {ckpt_dir}")
     else:
         if checkpoint.latest_generation(ckpt_dir) is not None:
             raise ValueError(f"{ckpt_dir} already holds checkpoints; resume or use a new out_dir")
         state = ga.init(jax.random.PRNGKey(seed), cfg, num_genes, seed_genome)
-        _truncate_metrics(metrics_path, 0)
+        if writer:
+            _truncate_metrics(metrics_path, 0)
     out.mkdir(parents=True, exist_ok=True)
+    if shard.spans_devices(mesh):
+        state = shard.put_replicated(state, mesh)
 
-    run_chunk = make_run_chunk(cfg, fitness_fn, chunk)
+    run_chunk = make_run_chunk(cfg, fitness_fn, chunk, mesh)
     start_gen = gen = int(state.generation)
     t0 = time.perf_counter() - wall0
     last_saved = gen if resume else -1
@@ -204,13 +223,16 @@ def run(
         if last_saved == gen:
             return
         meta = {**run_meta, "wall_s": time.perf_counter() - t0}
-        checkpoint.save(ckpt_dir, state, cfg, meta=meta)
-        save_champion(out / CHAMPION_FILE, state, champion_meta)
+        checkpoint.save(ckpt_dir, state, cfg, meta=meta)  # every process: orbax needs all
+        if writer:
+            save_champion(out / CHAMPION_FILE, state, champion_meta)
         last_saved = gen
 
-    bar = _Progress(progress, generations, gen)
-    with _StopFlag() as flag, bar, metrics_path.open("a") as mfile:
-        while gen < generations and not flag.stop:
+    bar = _Progress(progress and writer, generations, gen)
+    mfile = metrics_path.open("a") if writer else open(os.devnull, "w")
+    stop = False
+    with _StopFlag() as flag, bar, mfile:
+        while gen < generations and not stop:
             # Two 1-generation chunks first: fast feedback, then a compile-free timing.
             k = 1 if gen - start_gen < 2 else chunk
             next_ckpt = (gen // checkpoint_every + 1) * checkpoint_every
@@ -242,10 +264,11 @@ def run(
                 )
             if gen % checkpoint_every == 0:
                 save()
+            stop = shard.any_process(flag.stop)  # a signal on one host stops them all
         save()
-    if flag.stop:
+    if stop:
         say(f"stopped at generation {gen}; checkpoint saved in {ckpt_dir} (resume with --resume)")
-    return RunResult(state=state, stopped=flag.stop)
+    return RunResult(state=state, stopped=stop)
 
 
 def _num(v) -> str:

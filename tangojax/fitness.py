@@ -4,7 +4,8 @@ Higher is better. One evaluation of n genomes runs n × trials × 2 pushed walks
 backward) as ONE flat vmap axis over `sim.rollout`; per individual and trial the worse direction
 counts, and trials are averaged (§5.1 steps 4–5). Within a generation every individual meets the
 same trials (common random numbers: same target speeds and noise keys), so selection compares
-bodies and controllers, not luck.
+bodies and controllers, not luck. Given a device mesh, that flat axis is split over its devices
+(`tangojax.shard`), and the per-individual reduction runs on the gathered results.
 """
 
 from __future__ import annotations
@@ -91,18 +92,29 @@ def trial_scenarios(key: jax.Array, genomes: jax.Array, cfg: EvalConfig) -> sim.
     )
 
 
-def make_evaluate(cfg: EvalConfig, base_model=None):
-    """`evaluate(key, genomes (n, NUM_GENES)) -> (fitness (n,), Result (n, trials, 2))`, jitted."""
+def make_evaluate(cfg: EvalConfig, base_model=None, mesh=None):
+    """`evaluate(key, genomes (n, NUM_GENES)) -> (fitness (n,), Result (n, trials, 2))`, jitted.
+
+    With a `mesh` of several devices (`tangojax.shard.make_mesh`) the flat walks are split over
+    it, padded to a multiple of its size; the results are gathered (and the padding dropped)
+    before the per-individual reduction (exactness: see `tangojax.shard`).
+    """
     cfg.validate()
     scfg = cfg.sim_config()
-    from tangojax import body  # late: base model built on first use
+    from tangojax import body, shard  # late: base model built on first use
 
     m = body.base_model() if base_model is None else base_model
+    sharded = shard.spans_devices(mesh)
+    if sharded:  # the model lives on one device: copy it to every device of the mesh
+        m = shard.put_replicated(m, mesh)
+
+    def walk(s, model):
+        return sim.rollout(model, s, scfg)[0]
 
     @jax.jit
     def evaluate(key, genomes):
         sc = trial_scenarios(key, genomes, cfg)
-        res, _ = jax.vmap(lambda s: sim.rollout(m, s, scfg))(sc)
+        res = shard.map_batch(walk, sc, mesh, m) if sharded else jax.vmap(walk, (0, None))(sc, m)
         res = jax.tree.map(lambda a: a.reshape((genomes.shape[0], cfg.trials, 2)), res)
         per_dir = fitness_from_result(res, cfg.fitness_units)
         fit = per_dir.min(axis=2).mean(axis=1)  # worse direction, averaged over trials
@@ -111,9 +123,9 @@ def make_evaluate(cfg: EvalConfig, base_model=None):
     return evaluate
 
 
-def make_fitness_fn(cfg: EvalConfig, base_model=None):
+def make_fitness_fn(cfg: EvalConfig, base_model=None, mesh=None):
     """`fitness_fn(key, genomes (n, NUM_GENES)) -> (n,)`, higher is better: for `tangojax.ga`."""
-    evaluate = make_evaluate(cfg, base_model)
+    evaluate = make_evaluate(cfg, base_model, mesh)
 
     def fitness_fn(key, genomes):
         return evaluate(key, genomes)[0]

@@ -80,9 +80,14 @@ def eval_config_dict(eval_cfg) -> dict:
     return out
 
 
-def biped(eval_cfg=None, **overrides):
-    """-> the paper's fitness_fn (forward/backward push trials, worse of the pair, averaged)."""
+def biped(eval_cfg=None, *, mesh=None, **overrides):
+    """-> the paper's fitness_fn (forward/backward push trials, worse of the pair, averaged).
+
+    mesh: devices to split the walks over (`tangojax.shard.make_mesh`); None = one device.
+    """
     fitness = _fitness_module()
     if eval_cfg is None:
         eval_cfg = biped_eval_config(**overrides)
-    return fitness.make_fitness_fn(eval_cfg)
+    if mesh is None:
+        return fitness.make_fitness_fn(eval_cfg)
+    return fitness.make_fitness_fn(eval_cfg, mesh=mesh)
