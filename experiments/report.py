@@ -118,8 +118,18 @@ def load_rows(d: dict) -> list[tuple]:
         (f"§5.3 total torque, {last['load_pct']:g} % load", "292 kg·m (200 %)",
          torque_cell(d, last)),
         (f"§5.3 torque ratio {last['load_pct']:g} % vs 0 %", "1.51 (+51 %)",
-         f"{num(s['torque_ratio_max_vs_0'])} (work: {num(s['work_ratio_max_vs_0'])})"),
+         f"{num(s['torque_ratio_max_vs_0'])} (work: {num(s['work_ratio_max_vs_0'])})"
+         + fell_note(d, (first, last))),
     ]  # fmt: skip
+
+
+def fell_note(d: dict, rows) -> str:
+    """A warning when the walks behind a ratio fell short of the distance (per-metre estimate)."""
+    short = [r for r in rows if r["mean_distance_m"] < d["distance_m"]]
+    if not short:
+        return ""
+    got = ", ".join(f"{r['mean_distance_m']:.2f} m at {r['load_pct']:g} %" for r in short)
+    return f"; **fell before {d['distance_m']:g} m** ({got}): per-metre estimate, not a result"
 
 
 ROWS = {"gait": gait_rows, "velocity": velocity_rows, "noise": noise_rows, "load": load_rows}
