@@ -12,12 +12,6 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-# CLI-ish names -> candidate EvalConfig field names (first one present is used).
-_EVAL_ALIASES = {
-    "trials": ("trials", "num_trials", "n_trials"),
-    "episode_seconds": ("episode_seconds", "episode_s", "duration_s", "seconds"),
-}
-
 
 def sphere_optimum(num_genes: int) -> np.ndarray:
     """A fixed, off-centre optimum inside [0.2, 0.8]^genes (not at 0.5, where U[0,1] starts)."""
@@ -52,8 +46,7 @@ def biped_num_genes() -> int:
 def biped_eval_config(**overrides):
     """tangojax.fitness.EvalConfig() with `overrides` (None values keep the default).
 
-    Accepts the CLI names `trials` / `episode_seconds` even if EvalConfig spells them a
-    little differently (see _EVAL_ALIASES). Unknown names raise ValueError.
+    Unknown names raise ValueError.
     """
     fitness = _fitness_module()
     base = fitness.EvalConfig()
@@ -62,12 +55,11 @@ def biped_eval_config(**overrides):
     for name, value in overrides.items():
         if value is None:
             continue
-        target = next((f for f in _EVAL_ALIASES.get(name, (name,)) if f in fields), None)
-        if target is None:
+        if name not in fields:
             raise ValueError(f"tangojax.fitness.EvalConfig has no field for {name!r}")
-        default = getattr(base, target)
+        default = getattr(base, name)
         # Keep the field's type (an int field must stay int for a hashable, static config).
-        changes[target] = type(default)(value) if isinstance(default, int | float) else value
+        changes[name] = type(default)(value) if isinstance(default, int | float) else value
     return dataclasses.replace(base, **changes)
 
 

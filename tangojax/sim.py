@@ -128,6 +128,7 @@ def detect_steps(fs: FootState, foot_force_n, foot_x_m, weight_n, count) -> Foot
 @struct.dataclass
 class _Carry:
     data: mjx.Data
+    sensors: body.Sensors  # read from `data` once per step, reused by the next step's controller
     ctrl_state: controller.ControllerState
     push_integral: jax.Array  # ∫(v_target − v) dt (m)
     alive: jax.Array
@@ -162,16 +163,16 @@ def rollout(base_model: mjx.Model, sc: Scenario, cfg: SimConfig):
     dt = body.TIMESTEP_S
     d0 = mjx.forward(m, mjx.make_data(m))
     zero = jnp.zeros((), jnp.float32)
-    carry0 = _Carry(d0, controller.init_state(k_ctrl), zero, jnp.bool_(True), jnp.bool_(False),
-                    zero, jnp.zeros(6), FootState(jnp.zeros(2, bool), jnp.zeros(2), jnp.zeros(2)),
+    feet0 = FootState(jnp.zeros(2, bool), jnp.zeros(2), jnp.zeros(2))
+    carry0 = _Carry(d0, body.read_sensors(m, d0), controller.init_state(k_ctrl), zero,
+                    jnp.bool_(True), jnp.bool_(False), zero, jnp.zeros(6), feet0,
                     d0.qpos[0], d0.qpos[0])  # fmt: skip
 
     def step(c: _Carry, i):
         d = c.data
         k = jax.random.fold_in(k_run, i)
         k_act, k_ext = jax.random.split(k)
-        s = body.read_sensors(m, d)
-        ctrl_state, cmd = controller.step(ctrl_params, c.ctrl_state, s)
+        ctrl_state, cmd = controller.step(ctrl_params, c.ctrl_state, c.sensors)
         v_des = cmd.v_desired_rad_s.reshape(6) * act_scale
         t_max = cmd.max_torque_nm.reshape(6) * act_scale
         if cfg.noise:  # eq. (3) per-step actuator noise in [−e/10, e/10]
@@ -207,12 +208,14 @@ def rollout(base_model: mjx.Model, sc: Scenario, cfg: SimConfig):
         row = jnp.where(jnp.isfinite(row), row, 0.0)
         sums = c.sums + count * row
 
-        ff = body.foot_forces(m, d_new)
+        s_new = body.read_sensors(m, d_new)
+        ff = s_new.foot_force_n
         foot_x = d_new.xipos[jnp.array([body.FOOT_L, body.FOOT_R]), 0]
         feet = detect_steps(c.feet, ff, foot_x, weight_n, count)
 
-        new = _Carry(d_new, ctrl_state, integral, alive, diverged, c.t_walked + count * dt, sums,
-                     feet, c.x_start, jnp.where(count > 0, d_new.qpos[0], c.x_last))  # fmt: skip
+        x_last = jnp.where(count > 0, d_new.qpos[0], c.x_last)
+        new = _Carry(d_new, s_new, ctrl_state, integral, alive, diverged, c.t_walked + count * dt,
+                     sums, feet, c.x_start, x_last)  # fmt: skip
         rec = Trace(time_s=(i + 1) * dt, qpos=d_new.qpos, foot_force_n=ff,
                     torso_vel_m_s=d_new.qvel[0], push_force_n=push,
                     torque_nm=tau, alive=alive)  # fmt: skip
