@@ -77,6 +77,9 @@ def walk(genes, velocity, seconds, seed=0, noise=0.0, load_pct=0.0):
         "load_kg": load_kg,
         "noise": noise,
         "fitness": float(fitness.fitness_from_result(r)),
+        # equation (2) in body units: fitness = t / ((1 + p)(1 + z)(1 + x)(1 + f))
+        "fitness_terms": dict(zip("tpzxf", map(float, fitness.fitness_terms(r)), strict=True)),
+        "reflex_fires": [int(v) for v in r.reflex_fires],  # left, right network
     }
 
 
@@ -106,6 +109,10 @@ def main(argv=None):
           f"{out['torque_integral']:.0f} N·m·s, work {out['mechanical_work_j']:.0f} J, "
           f"mean push {out['mean_push_force']:.1f} N, fitness {out['fitness']:.4g}  "
           f"({wall:.1f} s incl. compile)")  # fmt: skip
+    ft = out["fitness_terms"]
+    print(f"  eq. (2) terms (body units): t {ft['t']:.2f} s, p {ft['p']:.3f}, z {ft['z']:.3f}, "
+          f"x {ft['x']:.3f} rad, f {ft['f']:.3f}; reflex pulses L {out['reflex_fires'][0]}, "
+          f"R {out['reflex_fires'][1]}")  # fmt: skip
     if args.json:
         print(json.dumps(out))
     return 0

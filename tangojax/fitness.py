@@ -58,14 +58,21 @@ def fitness_from_result(r: sim.Result, units: str = "body") -> jax.Array:
     p / (m·g·h) (torque per the torque gravity exerts on the body at hip height h), z / g,
     f / (m·g); x is in radians either way.
     """
+    t, p, z, x, f = fitness_terms(r, units)
+    fit = t / (1.0 + p) / (1.0 + z) / (1.0 + x) / (1.0 + f)
+    return jnp.where(r.diverged | ~jnp.isfinite(fit), 0.0, fit)
+
+
+def fitness_terms(r: sim.Result, units: str = "body"):
+    """(t, p, z, x, f) of equation (2) in `units` (see `fitness_from_result`): each penalty
+    divides the fitness by 1 + its value, so the largest one costs the most."""
     p, z, f = r.mean_torque_nm, r.mean_abs_hip_acc_z_m_s2, r.mean_push_force_n
     if units == "body":
         weight = r.body_mass_kg * sim.GRAVITY_M_S2
         p, z, f = p / (weight * r.hip_height_m), z / sim.GRAVITY_M_S2, f / weight
     elif units != "si":
         raise ValueError(f"units must be 'body' or 'si', got {units!r}")
-    f = r.seconds_walked / (1.0 + p) / (1.0 + z) / (1.0 + r.mean_abs_pitch_rad) / (1.0 + f)
-    return jnp.where(r.diverged | ~jnp.isfinite(f), 0.0, f)
+    return r.seconds_walked, p, z, r.mean_abs_pitch_rad, f
 
 
 def trial_scenarios(key: jax.Array, genomes: jax.Array, cfg: EvalConfig) -> sim.Scenario:
@@ -115,7 +122,8 @@ def make_evaluate(cfg: EvalConfig, base_model=None, mesh=None):
     def evaluate(key, genomes):
         sc = trial_scenarios(key, genomes, cfg)
         res = shard.map_batch(walk, sc, mesh, m) if sharded else jax.vmap(walk, (0, None))(sc, m)
-        res = jax.tree.map(lambda a: a.reshape((genomes.shape[0], cfg.trials, 2)), res)
+        axes = (genomes.shape[0], cfg.trials, 2)  # (individual, trial, direction, …)
+        res = jax.tree.map(lambda a: a.reshape(axes + a.shape[1:]), res)
         per_dir = fitness_from_result(res, cfg.fitness_units)
         fit = per_dir.min(axis=2).mean(axis=1)  # worse direction, averaged over trials
         return fit, res

@@ -37,6 +37,9 @@ class SimConfig:
     push_kp_n_s_m: float = 400.0
     push_ki_n_m: float = 900.0
     push_max_n: float = 250.0  # saturation of the push force; the integral is clamped likewise
+    # A push cannot pull: F·sign(v_target) ≥ 0 (and no force at all for a 0 m/s target). A
+    # two-sided force also brakes a forward fall; evolution learned to lean on it (EVOLUTION.md).
+    push_one_sided: bool = True
     fall_height_fraction: float = 0.6  # fallen when the hip is below this × standing height
     fall_pitch_rad: float = 1.0  # … or the torso pitches further than this
     record_every: int = 0  # >0: also return a trace sampled every this many steps
@@ -87,6 +90,7 @@ class Result:
     mean_velocity_m_s: jax.Array  # distance / seconds walked
     body_mass_kg: jax.Array  # total mass of this (noisy, loaded) body
     hip_height_m: jax.Array  # its standing hip height
+    reflex_fires: jax.Array  # (2,) stepping-reflex pulses (k) of the left, right network
 
 
 @struct.dataclass
@@ -100,6 +104,7 @@ class Trace:
     push_force_n: jax.Array  # (T,)
     torque_nm: jax.Array  # (T, 6)
     alive: jax.Array  # (T,) bool
+    neurons: jax.Array  # (T, 2, N_PER_LEG) controller states y (leg L/R, controller.WIN … STR)
 
 
 @struct.dataclass
@@ -138,6 +143,7 @@ class _Carry:
     feet: FootState
     x_start: jax.Array  # hip x at t = 0 (m)
     x_last: jax.Array  # hip x at the last walked step (m)
+    fires: jax.Array  # (2,) reflex pulses so far (a pulse resets its leg's recharge counter)
 
 
 def make_body(base_model: mjx.Model, sc: Scenario, key: jax.Array, noise: bool = True):
@@ -166,7 +172,7 @@ def rollout(base_model: mjx.Model, sc: Scenario, cfg: SimConfig):
     feet0 = FootState(jnp.zeros(2, bool), jnp.zeros(2), jnp.zeros(2))
     carry0 = _Carry(d0, body.read_sensors(m, d0), controller.init_state(k_ctrl), zero,
                     jnp.bool_(True), jnp.bool_(False), zero, jnp.zeros(6), feet0,
-                    d0.qpos[0], d0.qpos[0])  # fmt: skip
+                    d0.qpos[0], d0.qpos[0], jnp.zeros(2))  # fmt: skip
 
     def step(c: _Carry, i):
         d = c.data
@@ -184,9 +190,15 @@ def rollout(base_model: mjx.Model, sc: Scenario, cfg: SimConfig):
         # I-P force controller on torso velocity (§5.1 "just enough force")
         err = sc.target_velocity_m_s - d.qvel[0]
         lim = 2.0 * cfg.push_max_n / max(cfg.push_ki_n_m, 1e-9)
-        integral = jnp.clip(c.push_integral + err * dt, -lim, lim)
-        push = jnp.clip(cfg.push_ki_n_m * integral - cfg.push_kp_n_s_m * d.qvel[0],
-                        -cfg.push_max_n, cfg.push_max_n)  # fmt: skip
+        if cfg.push_one_sided:  # clamp along the push direction; the integral cannot wind down
+            side = jnp.sign(sc.target_velocity_m_s)
+            integral = side * jnp.clip(side * (c.push_integral + err * dt), 0.0, lim)
+            push = cfg.push_ki_n_m * integral - cfg.push_kp_n_s_m * d.qvel[0]
+            push = side * jnp.clip(side * push, 0.0, cfg.push_max_n)
+        else:
+            integral = jnp.clip(c.push_integral + err * dt, -lim, lim)
+            push = jnp.clip(cfg.push_ki_n_m * integral - cfg.push_kp_n_s_m * d.qvel[0],
+                            -cfg.push_max_n, cfg.push_max_n)  # fmt: skip
         # eq. (4) external noise, e read in percent: (rand − 0.5)·0.5·(100 e) N along x and z
         xfrc = jnp.zeros((m.nbody, 6)).at[body.TORSO, 0].set(push)
         if cfg.noise:
@@ -214,11 +226,12 @@ def rollout(base_model: mjx.Model, sc: Scenario, cfg: SimConfig):
         feet = detect_steps(c.feet, ff, foot_x, weight_n, count)
 
         x_last = jnp.where(count > 0, d_new.qpos[0], c.x_last)
+        fired = (ctrl_state.charge_s == 0.0) & (c.ctrl_state.charge_s > 0.0)
         new = _Carry(d_new, s_new, ctrl_state, integral, alive, diverged, c.t_walked + count * dt,
-                     sums, feet, c.x_start, x_last)  # fmt: skip
+                     sums, feet, c.x_start, x_last, c.fires + count * fired)  # fmt: skip
         rec = Trace(time_s=(i + 1) * dt, qpos=d_new.qpos, foot_force_n=ff,
                     torso_vel_m_s=d_new.qvel[0], push_force_n=push,
-                    torque_nm=tau, alive=alive)  # fmt: skip
+                    torque_nm=tau, alive=alive, neurons=ctrl_state.y)  # fmt: skip
         return new, rec
 
     steps_idx = jnp.arange(cfg.n_steps)
@@ -254,6 +267,7 @@ def rollout(base_model: mjx.Model, sc: Scenario, cfg: SimConfig):
         mean_velocity_m_s=distance / walked,
         body_mass_kg=params.total_mass_kg(),
         hip_height_m=stand_h,
+        reflex_fires=c.fires,
     )
     return res, trace
 

@@ -49,6 +49,21 @@ def test_push_controller_reaches_target_on_rigid_body(base_model, traced):
         assert v[-1] == pytest.approx(target, rel=0.01)  # within 1 % after 2 s
         assert np.all(np.abs(v) <= abs(target) * 1.01)  # no overshoot
         assert float(res.mean_push_force_n) > 0
+        assert np.all(np.sign(target) * np.asarray(tr.push_force_n) >= 0)  # a push never pulls
+
+
+def test_push_is_one_sided(base_model, traced):
+    """The push cannot pull: a body falling forward faster than the target gets no brake from it,
+    and a 0 m/s target means no force at all."""
+    assert CFG.push_one_sided
+    sc = sim.scenario(falling_genes(), jax.random.PRNGKey(2), 0.1)
+    _, tr = traced(base_model, sc)
+    push, v = np.asarray(tr.push_force_n), np.asarray(tr.torso_vel_m_s)
+    assert np.all(push >= 0)
+    assert np.any(v > 0.2), "the slack body should topple forward faster than the target"
+    assert np.all(push[v > 0.2] == 0)  # I-P would ask for a pull here; the push gives nothing
+    _, tr0 = traced(base_model, sim.scenario(genome.handset(), jax.random.PRNGKey(2), 0.0))
+    assert np.all(np.asarray(tr0.push_force_n) == 0)
 
 
 def test_step_counter_counts_scripted_gait():
