@@ -8,10 +8,10 @@ passed in as a plain dict built by `constants()` in the parent.
 
 Per physics step and rollout it computes what `tangojax.sim.rollout` computes for the fitness:
 sensors → controller.step (all 24 CTRNN neurons of equation (1), winner-take-all, gating,
-stepping reflex, Ω noise) → push PI force → servo split into motor ctrl + per-step joint damping
-(written into that rollout's own MjModel) → mj_step → torque, fall test, Σ|τ|, Σ|z̈|, Σ|pitch|,
-Σ|F|. Not computed natively (not used by equation (2)): step counting, distance, work, the
-equation (3)/(4) noise draws (the paper's evolution runs at e = 0).
+stepping reflex, Ω noise) → I-P push force (one-sided) → servo split into motor ctrl +
+per-step joint damping (written into that rollout's own MjModel) → mj_step → torque, fall
+test, Σ|τ|, Σ|z̈|, Σ|pitch|, Σ|F|. Not computed natively (not used by equation (2)): step
+counting, distance, work, the equation (3)/(4) noise draws (the paper's evolution runs at e = 0).
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ import numpy as np
 
 DESCRIPTION = (
     "numpy port of tangojax.controller.step vectorised over a chunk of rollouts (24 CTRNN "
-    "neurons of eq. (1): winner-take-all, gating, stepping reflex, Omega noise), §5.1 PI push "
+    "neurons of eq. (1): winner-take-all, gating, stepping reflex, Omega noise), §5.1 I-P push "
     "force, Fig. 2 implicit velocity servo (motor ctrl + per-step dof_damping written into each "
     "rollout's own MjModel), fall test and the eq. (2) fitness sums; touch sensors give the foot "
     "forces; hip z acceleration = Δqvel/dt; no step counting, distance, work or eq. (3)/(4) noise"
@@ -279,7 +279,7 @@ class RolloutStepper:
 
 ROLLOUT = ("target_velocity_m_s", "weight_n", "stand_h_m")  # scenario entries with a batch axis
 SCENARIO_CONSTANTS = ("base_damping", "push_kp_n_s_m", "push_ki_n_m", "push_max_n",
-                      "fall_height_fraction", "fall_pitch_rad")  # fmt: skip
+                      "push_one_sided", "fall_height_fraction", "fall_pitch_rad")  # fmt: skip
 
 
 def closed_loop(stepper, k: dict, p: dict, sc: dict, n_steps: int, seed: int,
@@ -301,7 +301,8 @@ def closed_loop(stepper, k: dict, p: dict, sc: dict, n_steps: int, seed: int,
     alive = np.ones(b, bool)
     diverged = np.zeros(b, bool)
     sums = np.zeros((b, 5))  # Σ|τ|, Σ|z̈|, Σ|pitch|, Σ|F|, count
-    lim = sc["push_max_n"] / max(sc["push_ki_n_m"], 1e-9)
+    lim = 2.0 * sc["push_max_n"] / max(sc["push_ki_n_m"], 1e-9)
+    side = np.sign(sc["target_velocity_m_s"])
     amp = k["NOISE_AMPLITUDE"]
     stepped = 0  # physics steps actually taken (fewer than b × n_steps with early_exit)
     for _ in range(n_steps):
@@ -316,9 +317,15 @@ def closed_loop(stepper, k: dict, p: dict, sc: dict, n_steps: int, seed: int,
         noise = rng.uniform(-amp, amp, y.shape)
         y, charge, v_des, t_max = controller_step(k, p, y, charge, sensors, noise)
         err = sc["target_velocity_m_s"] - qvel[:, 0]
-        integral = np.clip(integral + err * dt, -lim, lim)
-        push = np.clip(sc["push_kp_n_s_m"] * err + sc["push_ki_n_m"] * integral,
-                       -sc["push_max_n"], sc["push_max_n"])  # fmt: skip
+        # sim.rollout's I-P law: F = Ki·∫err dt − Kp·v, one-sided unless told otherwise
+        if sc["push_one_sided"]:
+            integral = side * np.clip(side * (integral + err * dt), 0.0, lim)
+            push = sc["push_ki_n_m"] * integral - sc["push_kp_n_s_m"] * qvel[:, 0]
+            push = side * np.clip(side * push, 0.0, sc["push_max_n"])
+        else:
+            integral = np.clip(integral + err * dt, -lim, lim)
+            push = np.clip(sc["push_ki_n_m"] * integral - sc["push_kp_n_s_m"] * qvel[:, 0],
+                           -sc["push_max_n"], sc["push_max_n"])  # fmt: skip
         explicit = gain * (v_des - qvel[:, 3:9])
         sat = np.abs(explicit) >= t_max
         ctrl = np.where(sat, np.sign(explicit) * t_max, gain * v_des)

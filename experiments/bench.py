@@ -517,6 +517,7 @@ def _native_inputs(args, base):
         "push_kp_n_s_m": s.push_kp_n_s_m,
         "push_ki_n_m": s.push_ki_n_m,
         "push_max_n": s.push_max_n,
+        "push_one_sided": s.push_one_sided,
         "fall_height_fraction": s.fall_height_fraction,
         "fall_pitch_rad": s.fall_pitch_rad,
     }

@@ -40,11 +40,18 @@ def parse(argv):
         default=0.0,
         help="extra torso load in %% of the body's mass (§5.3)",
     )
+    p.add_argument(
+        "--push",
+        choices=("one-sided", "two-sided"),
+        default="one-sided",
+        help="one-sided (default): the push never pulls; two-sided: the I-P force may also brake "
+        "(the default before 2026-12-14, which evolution exploited; results/EVOLUTION.md)",
+    )
     p.add_argument("--json", action="store_true", help="last line: one JSON object")
     return p.parse_args(argv)  # fmt: skip
 
 
-def walk(genes, velocity, seconds, seed=0, noise=0.0, load_pct=0.0):
+def walk(genes, velocity, seconds, seed=0, noise=0.0, load_pct=0.0, one_sided=True):
     """Run one pushed walk; returns a dict of its numbers."""
     import jax
     import jax.numpy as jnp
@@ -53,7 +60,7 @@ def walk(genes, velocity, seconds, seed=0, noise=0.0, load_pct=0.0):
 
     params = body.from_genes(jnp.asarray(genes[: body.NUM_GENES]))
     load_kg = float(params.total_mass_kg()) * load_pct / 100.0
-    cfg = sim.SimConfig(seconds=seconds)
+    cfg = sim.SimConfig(seconds=seconds, push_one_sided=one_sided)
     sc = sim.scenario(genes, jax.random.PRNGKey(seed), velocity, noise, noise, load_kg, seconds)
     run = jax.jit(lambda s: sim.rollout(body.base_model(), s, cfg)[0])
     r = jax.device_get(run(sc))
@@ -92,13 +99,15 @@ def main(argv=None):
     except ValueError as exc:
         fail("walk.py", f"--genome: {exc}")
     t0 = time.time()
-    out = walk(genes, args.velocity, args.seconds, args.seed, args.noise, args.load)
+    one_sided = args.push == "one-sided"
+    out = walk(genes, args.velocity, args.seconds, args.seed, args.noise, args.load, one_sided)
     wall = time.time() - t0
     state = "FELL" if out["fell"] else "stayed up"
     src = meta.get("source", "file")
     print(
         f"genome {args.genome} ({src}), pushed at {args.velocity:+.2f} m/s "
-        f"for {args.seconds:g} s, noise {100 * args.noise:g} %, load {args.load:g} %"
+        f"for {args.seconds:g} s ({args.push} push), noise {100 * args.noise:g} %, "
+        f"load {args.load:g} %"
     )
     print(
         f"  {state} after {out['seconds_walked']:.2f} s; walked {out['distance_m']:+.2f} m at "
