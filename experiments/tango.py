@@ -427,6 +427,23 @@ def _prepare_out(args) -> Path:
     return out
 
 
+def _git_commit() -> str | None:
+    """HEAD of the checkout this script runs from (+ '-dirty' if it has changes), or None."""
+    import subprocess
+
+    root = Path(__file__).resolve().parents[1]
+
+    def git(*a):
+        return subprocess.run(["git", "-C", str(root), *a], capture_output=True, text=True,
+                              timeout=10, check=True).stdout.strip()  # fmt: skip
+
+    try:
+        head = git("rev-parse", "HEAD")
+        return head + ("-dirty" if git("status", "--porcelain", "--untracked-files=no") else "")
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
 def main(argv: list[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
@@ -465,8 +482,13 @@ def main(argv: list[str] | None = None) -> int:
         "devices": 1 if mesh is None else mesh.size,
         "processes": jax.process_count(),
         "jax_version": jax.__version__,
+        "git_commit": _git_commit(),
         "written": time.strftime("%Y-%m-%dT%H:%M:%S"),
     }
+    if args.problem == "biped":  # the rollout's settings too (push law, fall test): not flags
+        from tangojax import fitness
+
+        config["sim"] = dataclasses.asdict(fitness.EvalConfig(**eval_dict).sim_config())
     if writer:
         (out / "config.json").write_text(json.dumps(config, indent=2) + "\n")
 
