@@ -121,7 +121,7 @@ def make_evaluate(cfg: EvalConfig, base_model=None, mesh=None):
     @jax.jit
     def evaluate(key, genomes):
         sc = trial_scenarios(key, genomes, cfg)
-        res = shard.map_batch(walk, sc, mesh, m) if sharded else jax.vmap(walk, (0, None))(sc, m)
+        res = shard.map_batch(walk, sc, mesh, m) if sharded else sim.map_walks(walk, sc, m)
         axes = (genomes.shape[0], cfg.trials, 2)  # (individual, trial, direction, …)
         res = jax.tree.map(lambda a: a.reshape(axes + a.shape[1:]), res)
         per_dir = fitness_from_result(res, cfg.fitness_units)

@@ -272,12 +272,30 @@ def rollout(base_model: mjx.Model, sc: Scenario, cfg: SimConfig):
     return res, trace
 
 
+# On the CPU backend one vmapped batch of about a thousand walks or more can deadlock (seen
+# with jaxlib 0.10.2 on 2 cores, 2000 walks): MJX's batched Cholesky becomes one LAPACK FFI call
+# whose ParallelBatchMap waits on the XLA Eigen pool that its callers already occupy (every
+# pool thread parked in BlockingCounter::Wait under lapack_spotrf_ffi, process at 0 % CPU).
+# Sub-batches keep each call small; a CPU's throughput stops growing past ~100 walks anyway.
+CPU_WALK_CHUNK = 128
+
+
+def map_walks(fn, scenarios, *args, chunk: int | None = None):
+    """`vmap(fn, (0, None, …))(scenarios, *args)`; on the CPU backend a `lax.map` over
+    sub-batches of `chunk` (default CPU_WALK_CHUNK) walks instead, with the same results."""
+    n = jax.tree.leaves(scenarios)[0].shape[0]
+    chunk = CPU_WALK_CHUNK if chunk is None else chunk
+    if jax.default_backend() != "cpu" or n <= chunk:
+        return jax.vmap(fn, (0,) + (None,) * len(args))(scenarios, *args)
+    return jax.lax.map(lambda s: fn(s, *args), scenarios, batch_size=chunk)
+
+
 def make_batched_rollout(cfg: SimConfig, base_model: mjx.Model | None = None):
     """jit(vmap(rollout)) over a flat batch of scenarios: `run(scenarios) -> (Result, Trace)`."""
     m = body.base_model() if base_model is None else base_model
 
     @jax.jit
     def run(scenarios: Scenario):
-        return jax.vmap(lambda sc: rollout(m, sc, cfg))(scenarios)
+        return map_walks(lambda sc: rollout(m, sc, cfg), scenarios)
 
     return run

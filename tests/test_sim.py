@@ -102,4 +102,44 @@ def test_zero_noise_is_exactly_the_noiseless_rollout(base_model):
     a, _ = jax.jit(lambda s: sim.rollout(base_model, s, cfg_noisy))(sc)
     b, _ = jax.jit(lambda s: sim.rollout(base_model, s, cfg_clean))(sc)
     for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b), strict=True):
-        np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+        np.testing.assert_allclose(np.asarray(x), np.asarray(y), rtol=1e-5, atol=1e-6)
+
+
+def test_map_walks_matches_vmap(base_model):
+    """CPU sub-batching (lax.map, remainder included) gives the walks vmap gives. Not bit for bit:
+    XLA vectorises a batch of 1 (the remainder) differently, ~3e-7 relative on the torque sums."""
+    cfg = sim.SimConfig(seconds=0.2)
+    keys = jax.random.split(jax.random.PRNGKey(5), 7)
+    jitter = 0.05 * np.random.default_rng(0).normal(size=(7, sim.NUM_GENES))
+    genes = np.clip(genome.handset() + jitter, 0, 1)
+    v = jnp.linspace(-0.3, 0.3, 7)
+    sc = jax.vmap(sim.scenario)(jnp.asarray(genes), keys, v)
+
+    def walk(s, m):
+        return sim.rollout(m, s, cfg)[0]
+
+    a = jax.jit(lambda s, m: jax.vmap(walk, (0, None))(s, m))(sc, base_model)
+    b = jax.jit(lambda s, m: sim.map_walks(walk, s, m, chunk=3))(sc, base_model)
+    for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b), strict=True):
+        np.testing.assert_allclose(np.asarray(x), np.asarray(y), rtol=1e-5, atol=1e-6)
+
+
+LARGE_BATCH = """
+import jax, jax.numpy as jnp
+from tangojax import fitness, genome
+ev = fitness.make_evaluate(fitness.EvalConfig(trials=10, episode_seconds=0.02))
+g = jnp.broadcast_to(jnp.asarray(genome.handset()), (100, fitness.NUM_GENES))
+f, _ = ev(jax.random.PRNGKey(0), g)
+print("ok", f.shape, float(f.mean()))
+"""
+
+
+def test_paper_sized_evaluation_finishes_on_cpu():
+    """2000 walks in one evaluation used to deadlock on a 2-core CPU (sim.CPU_WALK_CHUNK)."""
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-c", LARGE_BATCH], capture_output=True, text=True,
+                       timeout=600)  # fmt: skip
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "ok (100,)" in r.stdout

@@ -1,0 +1,84 @@
+"""The single-genome tools and helpers of experiments/: walk.py, walk_trace.py, plot_evolution.py,
+accuracy.py. In-process, tiny walks; each walk compiles one rollout (≈ 15 s on a CPU)."""
+
+import json
+import sys
+from pathlib import Path
+
+import pytest
+
+EXP = Path(__file__).resolve().parents[1] / "experiments"
+sys.path.insert(0, str(EXP))
+
+import accuracy  # noqa: E402
+import plot_evolution  # noqa: E402
+import walk  # noqa: E402
+import walk_trace  # noqa: E402
+
+WALK = ["--genome", "handset", "--velocity", "0.2", "--seconds", "0.5", "--seed", "3"]
+
+
+def one_line_error(capsys, flag):
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and flag in err[0], err
+
+
+def test_walk_json_is_equation_2(capsys):
+    assert walk.main(WALK + ["--json"]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    out = json.loads(lines[-1])
+    assert "stayed up" in lines[1] and not out["fell"]  # the hand-set genome stands 0.5 s
+    assert out["seconds_walked"] == pytest.approx(0.5)
+    t = out["fitness_terms"]
+    assert t["t"] == out["seconds_walked"]
+    product = t["t"] / ((1 + t["p"]) * (1 + t["z"]) * (1 + t["x"]) * (1 + t["f"]))
+    assert out["fitness"] == pytest.approx(product, rel=1e-5)
+    assert 0 < t["f"] < 0.2 and t["p"] > 0  # pushed (one-sided, forward), joints working
+    assert all(isinstance(n, int) and n >= 0 for n in out["reflex_fires"])
+    assert "reflex pulses" in lines[3]
+
+
+def test_trace_rows_until_the_end(capsys):
+    assert walk_trace.main(WALK + ["--every", "0.1"]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert lines[0] == walk_trace.HEADER.strip()
+    rows = [r.split() for r in lines[1:-1]]
+    assert [float(r[0]) for r in rows] == pytest.approx([0.1, 0.2, 0.3, 0.4, 0.5])
+    assert all(float(r[-1]) >= 0 for r in rows)  # forward target: the push never pulls
+    assert lines[-1].startswith("stayed up; reflex pulses L ")
+
+
+def test_plot_evolution(tmp_path, capsys):
+    runs = []
+    for i, best in enumerate(([0.1, 0.4, 0.9], [0.2, 0.3])):
+        d = tmp_path / f"run{i}"
+        d.mkdir()
+        rows = [
+            {"generation": g, "best_fitness": b, "mean_fitness": b / 2} for g, b in enumerate(best)
+        ]
+        (d / "metrics.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+        runs.append(str(d))
+    png = tmp_path / "f.png"
+    assert plot_evolution.main(runs + ["--labels", "a", "b", "--out", str(png)]) == 0
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert plot_evolution.read_metrics(Path(runs[0]))[-1]["best_fitness"] == 0.9
+    for argv, flag in (
+        (runs + ["--labels", "a", "--out", str(tmp_path / "g.png")], "--labels"),
+        ([str(tmp_path / "nope"), "--out", str(tmp_path / "g.png")], "runs"),
+        (runs + ["--out", str(tmp_path / "no" / "g.png")], "--out"),
+    ):
+        with pytest.raises(SystemExit) as exc:
+            plot_evolution.main(argv)
+        assert exc.value.code == 2
+        one_line_error(capsys, flag)
+    assert not (tmp_path / "g.png").exists()
+
+
+@pytest.mark.parametrize("bad", ["4", "4/x", "0/6", "4/6/2"])
+def test_accuracy_refuses_bad_settings(bad, tmp_path, capsys):
+    out = tmp_path / "a.json"
+    with pytest.raises(SystemExit) as exc:
+        accuracy.main(["--settings", "4/6", bad, "--out", str(out)])
+    assert exc.value.code == 2
+    one_line_error(capsys, "--settings")
+    assert not out.exists()
