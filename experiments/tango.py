@@ -488,7 +488,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.problem == "biped":  # the rollout's settings too (push law, fall test): not flags
         from tangojax import fitness
 
-        config["sim"] = dataclasses.asdict(fitness.EvalConfig(**eval_dict).sim_config())
+        eval_cfg = fitness.EvalConfig(**eval_dict)
+        if hasattr(eval_cfg, "sim_config"):  # a stand-in fitness module (tests) may lack it
+            config["sim"] = dataclasses.asdict(eval_cfg.sim_config())
     if writer:
         (out / "config.json").write_text(json.dumps(config, indent=2) + "\n")
 

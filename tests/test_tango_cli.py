@@ -230,6 +230,7 @@ def test_biped_problem_uses_tangojax_fitness_and_records_its_eval_config(
     assert json.loads(str(champ["eval_config_json"]))["trials"] == 2
     config = json.loads((out / "config.json").read_text())
     assert config["eval"]["episode_seconds"] == 1.5 and config["num_genes"] == 6
+    assert "git_commit" in config
     capsys.readouterr()
     # Changing the evaluation on resume is refused, naming the flag.
     argv[argv.index("--trials") + 1] = "3"
