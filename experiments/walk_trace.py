@@ -62,10 +62,11 @@ def main(argv=None) -> int:
         if not tr.alive[i]:
             break
     state = f"fell after {float(res.seconds_walked):.2f} s" if res.fell else "stayed up"
-    print(
-        f"{state}; reflex pulses L {int(res.reflex_fires[0])}, R {int(res.reflex_fires[1])}; "
-        f"steps {int(res.steps_forward)} forward, {int(res.steps_backward)} backward"
-    )
+    peak = np.abs(y[:, :, [C.FWD, C.BWD]]).max(axis=0)  # (leg, FWD/BWD) over every step
+    print(f"{state}; reflex pulses L {int(res.reflex_fires[0])}, R {int(res.reflex_fires[1])}; "
+          f"peak |FWD| L {peak[0, 0]:.2f} R {peak[1, 0]:.2f}, |BWD| L {peak[0, 1]:.2f} "
+          f"R {peak[1, 1]:.2f}; steps {int(res.steps_forward)} forward, "
+          f"{int(res.steps_backward)} backward")  # fmt: skip
     return 0
 
 
