@@ -36,20 +36,10 @@ def _setting(text: str) -> tuple[int, int]:
     return it, ls
 
 
-def main(argv=None) -> int:
-    p = Parser(prog=PROG, description=__doc__.split("\n\n")[0])
-    p.add_argument("--settings", nargs="+", default=["4/6", "2/4", "2/2", "1/4"],
-                   help="ITERATIONS/LS_ITERATIONS pairs (default 4/6 2/4 2/2 1/4)")  # fmt: skip
-    p.add_argument("--seconds", type=positive_float, default=1.2, help="simulated s (default 1.2)")
-    p.add_argument("--out", type=Path, default=None, help="write the rows as JSON here")
-    args = p.parse_args(argv)
-    try:
-        settings = [_setting(s) for s in args.settings]
-    except ValueError as e:
-        fail(PROG, f"argument --settings: {e}")
-    if args.out is not None and not args.out.parent.exists():
-        fail(PROG, f"argument --out: folder {str(args.out.parent)!r} does not exist")
-
+def accuracy_rows(settings, seconds: float = 1.2) -> list[dict]:
+    """One dict per (iterations, ls_iterations): max pitch / hip-height error of the passive
+    stand-and-fall against dt / 4 at 4 / 6 iterations, and whether it is within the bounds.
+    `tests/test_body.py::test_timestep_accuracy` runs this for the default setting."""
     import jax
     import numpy as np
     from mujoco import mjx
@@ -66,7 +56,7 @@ def main(argv=None) -> int:
 
     run = jax.jit(passive, static_argnums=(1, 2))
     m0 = body.base_model()
-    n = round(args.seconds / body.TIMESTEP_S)
+    n = round(seconds / body.TIMESTEP_S)
     fine = m0.replace(opt=m0.opt.replace(timestep=body.TIMESTEP_S / 4))
     ref = np.asarray(run(fine, n, 4))
     rows = []
@@ -75,11 +65,31 @@ def main(argv=None) -> int:
         q = np.asarray(run(m, n, 1))
         err = np.abs(q - ref)  # qpos: x, z (hip height), pitch, joints
         pitch, hip = float(err[:, 2].max()), float(err[:, 1].max())
-        ok = pitch < PITCH_BOUND_RAD and hip < HIP_BOUND_M
         rows.append({"iterations": it, "ls_iterations": ls, "max_pitch_err_rad": pitch,
-                     "max_hip_err_m": hip, "passes": ok})  # fmt: skip
-        print(f"iterations {it} / ls {ls}: pitch err {pitch:.4f} rad, hip err {hip * 1e3:.1f} mm"
-              f" -> {'passes' if ok else 'FAILS'}", flush=True)  # fmt: skip
+                     "max_hip_err_m": hip, "max_pitch_rad": float(np.abs(q[:, 2]).max()),
+                     "passes": pitch < PITCH_BOUND_RAD and hip < HIP_BOUND_M})  # fmt: skip
+    return rows
+
+
+def main(argv=None) -> int:
+    p = Parser(prog=PROG, description=__doc__.split("\n\n")[0])
+    p.add_argument("--settings", nargs="+", default=["4/6", "2/4", "2/2", "1/4"],
+                   help="ITERATIONS/LS_ITERATIONS pairs (default 4/6 2/4 2/2 1/4)")  # fmt: skip
+    p.add_argument("--seconds", type=positive_float, default=1.2, help="simulated s (default 1.2)")
+    p.add_argument("--out", type=Path, default=None, help="write the rows as JSON here")
+    args = p.parse_args(argv)
+    try:
+        settings = [_setting(s) for s in args.settings]
+    except ValueError as e:
+        fail(PROG, f"argument --settings: {e}")
+    if args.out is not None and not args.out.parent.exists():
+        fail(PROG, f"argument --out: folder {str(args.out.parent)!r} does not exist")
+
+    rows = accuracy_rows(settings, args.seconds)
+    for r in rows:
+        print(f"iterations {r['iterations']} / ls {r['ls_iterations']}: pitch err "
+              f"{r['max_pitch_err_rad']:.4f} rad, hip err {r['max_hip_err_m'] * 1e3:.1f} mm"
+              f" -> {'passes' if r['passes'] else 'FAILS'}", flush=True)  # fmt: skip
     if args.out is not None:
         args.out.write_text(json.dumps({"seconds": args.seconds, "rows": rows}, indent=2) + "\n")
     return 0

@@ -1,5 +1,8 @@
 """Body: `apply` against MuJoCo's own compiler, physics sanity, sensors, actuators, timestep."""
 
+import sys
+from pathlib import Path
+
 import jax
 import jax.numpy as jnp
 import mujoco
@@ -246,22 +249,14 @@ def test_implicit_servo_step(base_model):
         assert vel[j] == pytest.approx(float(v_des.reshape(6)[j]), abs=0.25)
 
 
-def test_timestep_accuracy(base_model):
-    """Passive standing then falling: 5 ms stays within tolerance of a 4× finer timestep."""
-    m = base_model
+def test_timestep_accuracy():
+    """Passive standing then falling: 5 ms stays within tolerance of a 4× finer timestep
+    (pitch 0.03 rad, hip height 1 cm over 1.2 s). experiments/accuracy.py is the same check for
+    cheaper solver settings."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "experiments"))
+    import accuracy
 
-    def passive(m, n, sub):
-        def f(d, _):
-            for _ in range(sub):
-                d = mjx.step(m, d)
-            return d, d.qpos
-
-        return jax.lax.scan(f, mjx.make_data(m), None, length=n)[1]
-
-    fine = m.replace(opt=m.opt.replace(timestep=body.TIMESTEP_S / 4))
-    n = int(1.2 / body.TIMESTEP_S)  # stands ~0.4 s, then topples: compare the first 1.2 s
-    qa = np.asarray(jax.jit(passive, static_argnums=(1, 2))(m, n, 1))
-    qb = np.asarray(jax.jit(passive, static_argnums=(1, 2))(fine, n, 4))
-    assert np.abs(qa[:, 2]).max() > 0.3, "the body should have started to fall"
-    assert np.abs(qa[:, 2] - qb[:, 2]).max() < 0.03  # pitch, rad
-    assert np.abs(qa[:, 1] - qb[:, 1]).max() < 0.01  # hip height, m
+    (row,) = accuracy.accuracy_rows([(body.SOLVER_ITERATIONS, body.LS_ITERATIONS)], 1.2)
+    assert row["max_pitch_rad"] > 0.3, "the body should have started to fall"
+    assert row["max_pitch_err_rad"] < 0.03 and row["max_hip_err_m"] < 0.01, row
+    assert row["passes"]
