@@ -302,7 +302,11 @@ def closed_loop(stepper, k: dict, p: dict, sc: dict, n_steps: int, seed: int,
     diverged = np.zeros(b, bool)
     sums = np.zeros((b, 5))  # Σ|τ|, Σ|z̈|, Σ|pitch|, Σ|F|, count
     lim = 2.0 * sc["push_max_n"] / max(sc["push_ki_n_m"], 1e-9)
-    side = np.sign(sc["target_velocity_m_s"])
+    if sc["push_one_sided"]:  # sim.push_bounds: force and integral limits, × their maxima
+        side = np.sign(sc["target_velocity_m_s"])
+        lo, hi = np.minimum(side, 0.0), np.maximum(side, 0.0)
+    else:
+        lo, hi = -1.0, 1.0
     amp = k["NOISE_AMPLITUDE"]
     stepped = 0  # physics steps actually taken (fewer than b × n_steps with early_exit)
     for _ in range(n_steps):
@@ -317,15 +321,10 @@ def closed_loop(stepper, k: dict, p: dict, sc: dict, n_steps: int, seed: int,
         noise = rng.uniform(-amp, amp, y.shape)
         y, charge, v_des, t_max = controller_step(k, p, y, charge, sensors, noise)
         err = sc["target_velocity_m_s"] - qvel[:, 0]
-        # sim.rollout's I-P law: F = Ki·∫err dt − Kp·v, one-sided unless told otherwise
-        if sc["push_one_sided"]:
-            integral = side * np.clip(side * (integral + err * dt), 0.0, lim)
-            push = sc["push_ki_n_m"] * integral - sc["push_kp_n_s_m"] * qvel[:, 0]
-            push = side * np.clip(side * push, 0.0, sc["push_max_n"])
-        else:
-            integral = np.clip(integral + err * dt, -lim, lim)
-            push = np.clip(sc["push_ki_n_m"] * integral - sc["push_kp_n_s_m"] * qvel[:, 0],
-                           -sc["push_max_n"], sc["push_max_n"])  # fmt: skip
+        # sim.rollout's I-P law: F = Ki·∫err dt − Kp·v within [lo, hi] × the limits
+        integral = np.clip(integral + err * dt, lo * lim, hi * lim)
+        push = np.clip(sc["push_ki_n_m"] * integral - sc["push_kp_n_s_m"] * qvel[:, 0],
+                       lo * sc["push_max_n"], hi * sc["push_max_n"])  # fmt: skip
         explicit = gain * (v_des - qvel[:, 3:9])
         sat = np.abs(explicit) >= t_max
         ctrl = np.where(sat, np.sign(explicit) * t_max, gain * v_des)

@@ -31,7 +31,14 @@ except ImportError:  # running from a checkout without `pip install -e .`
 if str(HERE) not in sys.path:  # _native_controller, also for spawned worker processes
     sys.path.insert(0, str(HERE))
 
-from tangojax.cli import Parser, fail, nonneg_int, positive_float, positive_int  # noqa: E402
+from tangojax.cli import (  # noqa: E402
+    Parser,
+    fail,
+    git_commit,
+    nonneg_int,
+    positive_float,
+    positive_int,
+)
 
 PROG = "bench.py"
 SECTIONS = ("physics", "evaluation", "generation", "native")
@@ -648,20 +655,6 @@ def find_max(args, base) -> dict:
 # --- Report -----------------------------------------------------------------------------------
 
 
-def _git_commit():
-    import subprocess
-
-    def git(*a):
-        return subprocess.run(["git", "-C", str(HERE), *a], capture_output=True, text=True,
-                              timeout=10).stdout.strip()  # fmt: skip
-
-    try:
-        dirty = git("status", "--porcelain", "--untracked-files=no")
-        return (git("rev-parse", "HEAD") + ("+dirty" if dirty else "")) or None
-    except Exception:  # noqa: BLE001
-        return None
-
-
 def _version(mod: str):
     from importlib import metadata
 
@@ -692,7 +685,7 @@ def environment(args, base) -> dict:
     return {
         "started_utc": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
         "argv": sys.argv[1:] if args.argv is None else list(args.argv),
-        "git_commit": _git_commit(),
+        "git_commit": git_commit(HERE),
         "platform": dev.platform,
         "device_kind": dev.device_kind,
         "device_count": jax.device_count(),

@@ -427,23 +427,6 @@ def _prepare_out(args) -> Path:
     return out
 
 
-def _git_commit() -> str | None:
-    """HEAD of the checkout this script runs from (+ '-dirty' if it has changes), or None."""
-    import subprocess
-
-    root = Path(__file__).resolve().parents[1]
-
-    def git(*a):
-        return subprocess.run(["git", "-C", str(root), *a], capture_output=True, text=True,
-                              timeout=10, check=True).stdout.strip()  # fmt: skip
-
-    try:
-        head = git("rev-parse", "HEAD")
-        return head + ("-dirty" if git("status", "--porcelain", "--untracked-files=no") else "")
-    except (OSError, subprocess.SubprocessError):
-        return None
-
-
 def main(argv: list[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
@@ -461,6 +444,7 @@ def main(argv: list[str] | None = None) -> int:
     import jax
 
     from tangojax import evolve, shard
+    from tangojax.cli import git_commit
 
     writer = shard.is_writer()
     say = (lambda s: print(s, flush=True)) if writer else (lambda s: None)
@@ -482,7 +466,7 @@ def main(argv: list[str] | None = None) -> int:
         "devices": 1 if mesh is None else mesh.size,
         "processes": jax.process_count(),
         "jax_version": jax.__version__,
-        "git_commit": _git_commit(),
+        "git_commit": git_commit(Path(__file__).resolve().parent),
         "written": time.strftime("%Y-%m-%dT%H:%M:%S"),
     }
     if args.problem == "biped":  # the rollout's settings too (push law, fall test): not flags

@@ -40,3 +40,18 @@ nonneg_float = _number(float, lambda v: v >= 0, "≥ 0")
 any_float = _number(float, lambda v: True, "a number")
 positive_int = _number(int, lambda v: v > 0, "a whole number > 0")
 nonneg_int = _number(int, lambda v: v >= 0, "a whole number ≥ 0")
+
+
+def git_commit(path) -> str | None:
+    """HEAD of the git checkout holding `path` (+ '+dirty' if tracked files changed), or None."""
+    import subprocess
+
+    def git(*a):
+        return subprocess.run(["git", "-C", str(path), *a], capture_output=True, text=True,
+                              timeout=10, check=True).stdout.strip()  # fmt: skip
+
+    try:
+        dirty = git("status", "--porcelain", "--untracked-files=no")
+        return git("rev-parse", "HEAD") + ("+dirty" if dirty else "")
+    except (OSError, subprocess.SubprocessError):
+        return None

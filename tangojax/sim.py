@@ -146,6 +146,16 @@ class _Carry:
     fires: jax.Array  # (2,) reflex pulses so far (a pulse resets its leg's recharge counter)
 
 
+def push_bounds(target_velocity_m_s, one_sided: bool):
+    """(lo, hi) of the push force and its integral, in units of their limits: (−1, 1) two-sided;
+    one-sided (0, 1) forward, (−1, 0) backward, (0, 0) for a 0 m/s target (a push never pulls).
+    experiments/_native_controller.py mirrors this in numpy."""
+    if not one_sided:
+        return -1.0, 1.0
+    side = jnp.sign(target_velocity_m_s)
+    return jnp.minimum(side, 0.0), jnp.maximum(side, 0.0)
+
+
 def make_body(base_model: mjx.Model, sc: Scenario, key: jax.Array, noise: bool = True):
     """(model, params, actuator scale (6,)): genes → body, eq. (3) noise, torso load."""
     kb, ka = jax.random.split(key)
@@ -190,15 +200,10 @@ def rollout(base_model: mjx.Model, sc: Scenario, cfg: SimConfig):
         # I-P force controller on torso velocity (§5.1 "just enough force")
         err = sc.target_velocity_m_s - d.qvel[0]
         lim = 2.0 * cfg.push_max_n / max(cfg.push_ki_n_m, 1e-9)
-        if cfg.push_one_sided:  # clamp along the push direction; the integral cannot wind down
-            side = jnp.sign(sc.target_velocity_m_s)
-            integral = side * jnp.clip(side * (c.push_integral + err * dt), 0.0, lim)
-            push = cfg.push_ki_n_m * integral - cfg.push_kp_n_s_m * d.qvel[0]
-            push = side * jnp.clip(side * push, 0.0, cfg.push_max_n)
-        else:
-            integral = jnp.clip(c.push_integral + err * dt, -lim, lim)
-            push = jnp.clip(cfg.push_ki_n_m * integral - cfg.push_kp_n_s_m * d.qvel[0],
-                            -cfg.push_max_n, cfg.push_max_n)  # fmt: skip
+        lo, hi = push_bounds(sc.target_velocity_m_s, cfg.push_one_sided)  # × the limit
+        integral = jnp.clip(c.push_integral + err * dt, lo * lim, hi * lim)
+        push = jnp.clip(cfg.push_ki_n_m * integral - cfg.push_kp_n_s_m * d.qvel[0],
+                        lo * cfg.push_max_n, hi * cfg.push_max_n)  # fmt: skip
         # eq. (4) external noise, e read in percent: (rand − 0.5)·0.5·(100 e) N along x and z
         xfrc = jnp.zeros((m.nbody, 6)).at[body.TORSO, 0].set(push)
         if cfg.noise:
