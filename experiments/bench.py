@@ -366,7 +366,7 @@ def _evaluation_program(args, base, n: int, steps: int):
 
     from tangojax import body, sim
 
-    cfg = sim.SimConfig(seconds=steps * body.TIMESTEP_S)
+    cfg = sim.SimConfig(seconds=steps * body.TIMESTEP_S, early_exit=False)  # lock-step
     assert cfg.n_steps == steps
     sc = random_scenarios(jax.random.PRNGKey(args.seed + 1), n)
     return sim.make_batched_rollout(cfg, base), sc
@@ -401,7 +401,8 @@ def _ga_setup(args, base):
     from tangojax import fitness, ga
 
     gcfg = ga.GAConfig(islands=args.islands, pop=args.pop)
-    ecfg = fitness.EvalConfig(trials=args.trials, episode_seconds=args.episode_seconds)
+    ecfg = fitness.EvalConfig(trials=args.trials, episode_seconds=args.episode_seconds,
+                                early_exit=False)  # lock-step, as the native baseline
     state = ga.init(jax.random.PRNGKey(args.seed), gcfg, fitness.NUM_GENES)
     return gcfg, ecfg, state
 

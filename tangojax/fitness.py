@@ -31,9 +31,10 @@ class EvalConfig:
     fitness_units: str = "body"  # units of p, z, f in equation (2): "body" or "si" (see below)
     internal_noise: float = 0.0  # e of equation (3) during evolution (fraction)
     external_noise: float = 0.0  # e of equation (4) during evolution (fraction)
+    early_exit: bool = True  # stop a batch once all its walks fell (sim.SimConfig.early_exit)
 
     def sim_config(self) -> sim.SimConfig:
-        return sim.SimConfig(seconds=self.episode_seconds)
+        return sim.SimConfig(seconds=self.episode_seconds, early_exit=self.early_exit)
 
     def validate(self) -> None:
         """Raise ValueError naming the offending field."""

@@ -44,6 +44,10 @@ class SimConfig:
     fall_pitch_rad: float = 1.0  # … or the torso pitches further than this
     record_every: int = 0  # >0: also return a trace sampled every this many steps
     noise: bool = True  # False compiles the noise terms out (e = 0 must give the same walk)
+    # Stop simulating once the walk has fallen (a `lax.while_loop`; under vmap it runs until the
+    # whole batch is done). Same Result as running on, except that a divergence after the fall no
+    # longer counts. False keeps the lock-step scan (benchmarks, traces always scan).
+    early_exit: bool = True
 
     @property
     def n_steps(self) -> int:
@@ -248,6 +252,15 @@ def rollout(base_model: mjx.Model, sc: Scenario, cfg: SimConfig):
 
         n_chunks = cfg.n_steps // cfg.record_every
         c, trace = jax.lax.scan(chunk, carry0, jnp.arange(n_chunks))
+    elif cfg.early_exit:
+
+        def walking(ci):
+            c, i = ci
+            return c.alive & (i < cfg.n_steps) & ((i + 1) * dt <= sc.duration_s)
+
+        c, _ = jax.lax.while_loop(walking, lambda ci: (step(*ci)[0], ci[1] + 1),
+                                   (carry0, jnp.int32(0)))
+        trace = None
     else:
         c, _ = jax.lax.scan(lambda c, i: (step(c, i)[0], None), carry0, steps_idx)
         trace = None

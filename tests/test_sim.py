@@ -143,3 +143,23 @@ def test_paper_sized_evaluation_finishes_on_cpu():
                        timeout=600)  # fmt: skip
     assert r.returncode == 0, r.stderr[-2000:]
     assert "ok (100,)" in r.stdout
+
+
+def test_early_exit_gives_the_lock_step_result(base_model):
+    """The while_loop that stops at the fall (default) and the lock-step scan give the same walks:
+    one that falls early, one that stands, one cut short by its duration_s; batched, so the
+    loop runs on for the walks still standing."""
+    genes = jnp.asarray(np.stack([falling_genes(), genome.handset(), genome.handset()]))
+    keys = jax.random.split(jax.random.PRNGKey(6), 3)
+    sc = jax.vmap(sim.scenario)(genes, keys, jnp.array([0.3, 0.0, 0.2]))
+    sc = sc.replace(duration_s=jnp.array([jnp.inf, jnp.inf, 0.4], jnp.float32))
+    out = {}
+    for early in (True, False):
+        cfg = sim.SimConfig(seconds=1.5, early_exit=early)
+        out[early] = jax.jit(jax.vmap(lambda s: sim.rollout(base_model, s, cfg)[0]))(sc)
+    a, b = out[True], out[False]
+    assert bool(a.fell[0]) and float(a.seconds_walked[0]) < 1.5  # the early exit did happen
+    assert float(a.seconds_walked[1]) == pytest.approx(1.5) and not bool(a.fell[1])
+    assert float(a.seconds_walked[2]) == pytest.approx(0.4)
+    for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b), strict=True):
+        np.testing.assert_allclose(np.asarray(x), np.asarray(y), rtol=1e-5, atol=1e-6)
