@@ -401,8 +401,9 @@ def _ga_setup(args, base):
     from tangojax import fitness, ga
 
     gcfg = ga.GAConfig(islands=args.islands, pop=args.pop)
-    ecfg = fitness.EvalConfig(trials=args.trials, episode_seconds=args.episode_seconds,
-                                early_exit=False)  # lock-step, as the native baseline
+    ecfg = fitness.EvalConfig(
+        trials=args.trials, episode_seconds=args.episode_seconds, early_exit=False
+    )  # lock-step, as the native baseline
     state = ga.init(jax.random.PRNGKey(args.seed), gcfg, fitness.NUM_GENES)
     return gcfg, ecfg, state
 

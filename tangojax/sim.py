@@ -258,8 +258,9 @@ def rollout(base_model: mjx.Model, sc: Scenario, cfg: SimConfig):
             c, i = ci
             return c.alive & (i < cfg.n_steps) & ((i + 1) * dt <= sc.duration_s)
 
-        c, _ = jax.lax.while_loop(walking, lambda ci: (step(*ci)[0], ci[1] + 1),
-                                   (carry0, jnp.int32(0)))
+        c, _ = jax.lax.while_loop(
+            walking, lambda ci: (step(*ci)[0], ci[1] + 1), (carry0, jnp.int32(0))
+        )
         trace = None
     else:
         c, _ = jax.lax.scan(lambda c, i: (step(c, i)[0], None), carry0, steps_idx)

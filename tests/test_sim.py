@@ -156,7 +156,7 @@ def test_early_exit_gives_the_lock_step_result(base_model):
     out = {}
     for early in (True, False):
         cfg = sim.SimConfig(seconds=1.5, early_exit=early)
-        out[early] = jax.jit(jax.vmap(lambda s: sim.rollout(base_model, s, cfg)[0]))(sc)
+        out[early] = jax.jit(jax.vmap(lambda s, c=cfg: sim.rollout(base_model, s, c)[0]))(sc)
     a, b = out[True], out[False]
     assert bool(a.fell[0]) and float(a.seconds_walked[0]) < 1.5  # the early exit did happen
     assert float(a.seconds_walked[1]) == pytest.approx(1.5) and not bool(a.fell[1])
