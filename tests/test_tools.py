@@ -1,5 +1,6 @@
-"""The single-genome tools and helpers of experiments/: walk.py, walk_trace.py, plot_evolution.py,
-accuracy.py. In-process, tiny walks; each walk compiles one rollout (≈ 15 s on a CPU)."""
+"""The single-genome tools and helpers of experiments/: walk.py, walk_trace.py, variants.py,
+plot_evolution.py, accuracy.py. In-process, tiny walks; each walk compiles one rollout (≈ 15 s on a
+CPU)."""
 
 import json
 import sys
@@ -12,6 +13,7 @@ sys.path.insert(0, str(EXP))
 
 import accuracy  # noqa: E402
 import plot_evolution  # noqa: E402
+import variants  # noqa: E402
 import walk  # noqa: E402
 import walk_trace  # noqa: E402
 
@@ -82,3 +84,36 @@ def test_accuracy_refuses_bad_settings(bad, tmp_path, capsys):
     assert exc.value.code == 2
     one_line_error(capsys, "--settings")
     assert not out.exists()
+
+
+def test_variant_genes_map_physical_values():
+    """--set writes the gene whose phenotype is the given value; hand-set values change nothing."""
+    import numpy as np
+
+    from tangojax import body, controller, genome
+
+    g0, slots = genome.handset(), variants.gene_slots()
+    np.testing.assert_allclose(variants.apply_set(g0, "w_knee[0]=-2", slots), g0, atol=1e-6)
+    g = variants.apply_set(g0, "w_knee[0]=-1, tau=2, leg_length_m=0.25", slots)
+    p = controller.from_genes(g[body.NUM_GENES :])
+    assert float(p.w_knee[0]) == pytest.approx(-1.0, abs=1e-5)
+    assert float(p.w_knee[1]) == pytest.approx(-3.0, abs=1e-5)  # other entry untouched
+    assert np.allclose(np.asarray(p.tau)[list(controller.EVOLVED)], 2.0, rtol=1e-5)
+    assert float(body.from_genes(g[: body.NUM_GENES]).leg_length_m) == pytest.approx(0.25)
+    for bad, why in (("w_knee[2]=1", "index 2"), ("w_knee=9", "outside"), ("nope=1", "unknown"),
+                     ("w_knee", "NAME=VALUE")):  # fmt: skip
+        with pytest.raises(ValueError, match=why):
+            variants.apply_set(g0, bad, slots)
+
+
+def test_variants_rows_and_bad_set(capsys):
+    args = ["--set", "w_hip_torque=0.5", "--velocities", "0.2", "-0.2", "--seconds", "0.3"]
+    assert variants.main(args + ["--json"]) == 0
+    out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert [v["set"] for v in out["variants"]] == ["(as given)", "w_hip_torque=0.5"]
+    for v in out["variants"]:  # 0.3 s: everyone still up
+        assert v["seconds_up"] == pytest.approx([0.3, 0.3])
+    with pytest.raises(SystemExit) as e:
+        variants.main(["--set", "w_knee=9"])
+    assert e.value.code == 2
+    one_line_error(capsys, "--set")

@@ -1,0 +1,145 @@
+"""Variants of one genome, changed gene by gene, pushed at several speeds in one batched call.
+
+    python experiments/variants.py --genome handset --set "w_knee[0]=-1" \\
+        --set "w_hip_torque=0.5,w_swing_hip[1]=1.5" --velocities 0.1 0.2 0.3 -0.1 -0.2 -0.3 0
+
+Row 0 is the genome as given; each --set is one more row. A --set assigns physical values (the
+units of tangojax.controller.GENE_TABLE and tangojax.body.GENE_TABLE) to named genes; an index
+picks one entry of a vector field, no index sets them all. Prints seconds up, steps and reflex
+pulses per push speed (for reading why a genome falls: results/EVOLUTION.md).
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import sys
+from pathlib import Path
+
+try:
+    import tangojax  # noqa: F401
+except ImportError:  # running from a checkout without `pip install -e .`
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from tangojax.cli import Parser, any_float, fail, nonneg_int, positive_float  # noqa: E402
+
+PROG = "variants.py"
+_ASSIGN = re.compile(r"^\s*([a-z_]+)(?:\[(\d+)\])?\s*=\s*(\S+)\s*$")
+
+
+def gene_slots() -> dict:
+    """field name -> (first gene index in the genome, size, lo, hi, log)."""
+    from tangojax import body, controller
+
+    slots = {row[0]: (i, 1, row[1], row[2], False) for i, row in enumerate(body.GENE_TABLE)}
+    i = body.NUM_GENES
+    for name, size, lo, hi, log, _ in controller.GENE_TABLE:
+        slots[name] = (i, size, lo, hi, log)
+        i += size
+    return slots
+
+
+def apply_set(genes, text: str, slots: dict):
+    """A copy of `genes` with one --set's assignments; ValueError names what is wrong."""
+    import numpy as np
+
+    out = np.array(genes, np.float64)
+    for part in text.split(","):
+        m = _ASSIGN.match(part)
+        if not m:
+            raise ValueError(f"{part!r} is not NAME=VALUE or NAME[i]=VALUE")
+        name, idx, value = m.group(1), m.group(2), m.group(3)
+        if name not in slots:
+            raise ValueError(f"unknown gene field {name!r} (fields: {', '.join(slots)})")
+        start, size, lo, hi, log = slots[name]
+        try:
+            v = float(value)
+        except ValueError:
+            raise ValueError(f"{value!r} is not a number") from None
+        if not min(lo, hi) <= v <= max(lo, hi):
+            raise ValueError(f"{name}={v:g} is outside its range [{lo:g}, {hi:g}]")
+        if idx is not None and int(idx) >= size:
+            raise ValueError(f"{name} has {size} entries, index {idx} is out of range")
+        g = np.log(v / lo) / np.log(hi / lo) if log else (v - lo) / (hi - lo)
+        sel = slice(start, start + size) if idx is None else start + int(idx)
+        out[sel] = g
+    return out.astype(np.float32)
+
+
+def main(argv=None) -> int:
+    p = Parser(prog=PROG, description=__doc__.split("\n\n")[0])
+    p.add_argument("--genome", default="handset", help="genome .npz or 'handset' (default)")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME[i]=V,...",
+        help="one variant: physical gene values (repeat for more variants)",
+    )
+    p.add_argument(
+        "--velocities",
+        type=any_float,
+        nargs="+",
+        default=[0.1, 0.2, 0.3, -0.1, -0.2, -0.3, 0.0],
+        help="signed push targets m/s",
+    )
+    p.add_argument("--seconds", type=positive_float, default=10.0, help="walk length s (10)")
+    p.add_argument("--seed", type=nonneg_int, default=3, help="PRNG seed (3)")
+    p.add_argument("--json", action="store_true", help="last line: one JSON object")
+    args = p.parse_args(argv)  # fmt: skip
+
+    import numpy as np
+
+    from tangojax import genome
+
+    try:
+        g0, _ = genome.load(args.genome)
+    except ValueError as e:
+        fail(PROG, f"argument --genome: {e}")
+    slots = gene_slots()
+    rows = [np.asarray(g0, np.float32)]
+    for text in args.set:
+        try:
+            rows.append(apply_set(g0, text, slots))
+        except ValueError as e:
+            fail(PROG, f"argument --set: {e}")
+
+    import jax
+    import jax.numpy as jnp
+
+    from tangojax import sim
+
+    n, s = len(rows), len(args.velocities)
+    run = sim.make_batched_rollout(sim.SimConfig(seconds=args.seconds))
+    genes = jnp.repeat(jnp.asarray(np.stack(rows)), s, axis=0)
+    v = jnp.tile(jnp.asarray(args.velocities, jnp.float32), n)
+    keys = jax.random.split(jax.random.PRNGKey(args.seed), n * s)
+    res, _ = jax.device_get(run(jax.vmap(sim.scenario)(genes, keys, v)))
+    up = res.seconds_walked.reshape(n, s)
+    steps = (res.steps_forward + res.steps_backward).reshape(n, s).astype(int)
+    fires = res.reflex_fires.sum(axis=-1).reshape(n, s).astype(int)
+    print("push m/s: " + " ".join(f"{x:+.2f}" for x in args.velocities))
+    report = []
+    for i, label in enumerate(["(as given)"] + args.set):
+        print(f"{label}\n  up s   {' '.join(f'{x:5.2f}' for x in up[i])}\n"
+              f"  steps  {' '.join(f'{x:5d}' for x in steps[i])}\n"
+              f"  pulses {' '.join(f'{x:5d}' for x in fires[i])}")  # fmt: skip
+        report.append({"set": label, "seconds_up": up[i].tolist(), "steps": steps[i].tolist(),
+                       "reflex_pulses": fires[i].tolist()})  # fmt: skip
+    if args.json:
+        print(
+            json.dumps(
+                {
+                    "genome": args.genome,
+                    "velocities": args.velocities,
+                    "seconds": args.seconds,
+                    "seed": args.seed,
+                    "variants": report,
+                }
+            )
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
