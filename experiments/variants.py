@@ -6,7 +6,8 @@
 Row 0 is the genome as given; each --set is one more row. A --set assigns physical values (the
 units of tangojax.controller.GENE_TABLE and tangojax.body.GENE_TABLE) to named genes; an index
 picks one entry of a vector field, no index sets them all. Prints seconds up, steps and reflex
-pulses per push speed (for reading why a genome falls: results/EVOLUTION.md).
+pulses per push speed, means over --trials keys (for reading why a genome falls:
+results/EVOLUTION.md).
 """
 
 from __future__ import annotations
@@ -21,7 +22,14 @@ try:
 except ImportError:  # running from a checkout without `pip install -e .`
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from tangojax.cli import Parser, any_float, fail, nonneg_int, positive_float  # noqa: E402
+from tangojax.cli import (  # noqa: E402
+    Parser,
+    any_float,
+    fail,
+    nonneg_int,
+    positive_float,
+    positive_int,
+)
 
 PROG = "variants.py"
 _ASSIGN = re.compile(r"^\s*([a-z_]+)(?:\[(\d+)\])?\s*=\s*(\S+)\s*$")
@@ -85,6 +93,12 @@ def main(argv=None) -> int:
     )
     p.add_argument("--seconds", type=positive_float, default=10.0, help="walk length s (10)")
     p.add_argument("--seed", type=nonneg_int, default=3, help="PRNG seed (3)")
+    p.add_argument(
+        "--trials",
+        type=positive_int,
+        default=1,
+        help="walks per variant and speed, each with its own key; means are printed",
+    )
     p.add_argument("--json", action="store_true", help="last line: one JSON object")
     args = p.parse_args(argv)  # fmt: skip
 
@@ -109,21 +123,21 @@ def main(argv=None) -> int:
 
     from tangojax import sim
 
-    n, s = len(rows), len(args.velocities)
+    n, s, k = len(rows), len(args.velocities), args.trials
     run = sim.make_batched_rollout(sim.SimConfig(seconds=args.seconds))
-    genes = jnp.repeat(jnp.asarray(np.stack(rows)), s, axis=0)
-    v = jnp.tile(jnp.asarray(args.velocities, jnp.float32), n)
-    keys = jax.random.split(jax.random.PRNGKey(args.seed), n * s)
+    genes = jnp.repeat(jnp.asarray(np.stack(rows)), s * k, axis=0)  # (variant, speed, trial)
+    v = jnp.tile(jnp.repeat(jnp.asarray(args.velocities, jnp.float32), k), n)
+    keys = jax.random.split(jax.random.PRNGKey(args.seed), n * s * k)
     res, _ = jax.device_get(run(jax.vmap(sim.scenario)(genes, keys, v)))
-    up = res.seconds_walked.reshape(n, s)
-    steps = (res.steps_forward + res.steps_backward).reshape(n, s).astype(int)
-    fires = res.reflex_fires.sum(axis=-1).reshape(n, s).astype(int)
+    up = res.seconds_walked.reshape(n, s, k).mean(axis=2)
+    steps = (res.steps_forward + res.steps_backward).reshape(n, s, k).mean(axis=2)
+    fires = res.reflex_fires.sum(axis=-1).reshape(n, s, k).mean(axis=2)
     print("push m/s: " + " ".join(f"{x:+.2f}" for x in args.velocities))
     report = []
     for i, label in enumerate(["(as given)"] + args.set):
         print(f"{label}\n  up s   {' '.join(f'{x:5.2f}' for x in up[i])}\n"
-              f"  steps  {' '.join(f'{x:5d}' for x in steps[i])}\n"
-              f"  pulses {' '.join(f'{x:5d}' for x in fires[i])}")  # fmt: skip
+              f"  steps  {' '.join(f'{x:5.1f}' for x in steps[i])}\n"
+              f"  pulses {' '.join(f'{x:5.1f}' for x in fires[i])}")  # fmt: skip
         report.append({"set": label, "seconds_up": up[i].tolist(), "steps": steps[i].tolist(),
                        "reflex_pulses": fires[i].tolist()})  # fmt: skip
     if args.json:
