@@ -128,10 +128,12 @@ def command(prog: str, argv) -> str:
 # --- one batched rollout ------------------------------------------------------------------------
 
 
-def sim_config(seconds: float) -> sim.SimConfig:
-    """The SimConfig of every script: traces on, noise terms compiled in (e = 0 is a plain walk)."""
+def sim_config(seconds: float, meta: dict | None = None) -> sim.SimConfig:
+    """The SimConfig of every script: traces on, noise terms compiled in (e = 0 is a plain walk),
+    and the controller wiring recorded in the genome's metadata `meta` (`genome.wiring`)."""
     n = max(1, round(seconds / TRACE_DT_S))
-    return sim.SimConfig(seconds=n * TRACE_DT_S, record_every=RECORD_EVERY, noise=True)
+    return sim.SimConfig(seconds=n * TRACE_DT_S, record_every=RECORD_EVERY, noise=True,
+                         wiring=genome.wiring(meta or {}))  # fmt: skip
 
 
 def trial_keys(seed: int, trials: int) -> jax.Array:

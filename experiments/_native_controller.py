@@ -7,11 +7,12 @@ never initialise JAX (on a GPU host that would grab the GPU from every worker). 
 passed in as a plain dict built by `constants()` in the parent.
 
 Per physics step and rollout it computes what `tangojax.sim.rollout` computes for the fitness:
-sensors → controller.step (all 24 CTRNN neurons of equation (1), winner-take-all, gating,
-stepping reflex, Ω noise) → I-P push force (one-sided) → servo split into motor ctrl +
-per-step joint damping (written into that rollout's own MjModel) → mj_step → torque, fall
-test, Σ|τ|, Σ|z̈|, Σ|pitch|, Σ|F|. Not computed natively (not used by equation (2)): step
-counting, distance, work, the equation (3)/(4) noise draws (the paper's evolution runs at e = 0).
+sensors → controller.step with the paper's wiring, controller.PAPER (all 24 CTRNN neurons of
+equation (1), winner-take-all, gating, stepping reflex, Ω noise) → I-P push force (one-sided) →
+servo split into motor ctrl + per-step joint damping (written into that rollout's own MjModel) →
+mj_step → torque, fall test, Σ|τ|, Σ|z̈|, Σ|pitch|, Σ|F|. Not computed natively (not used by
+equation (2)): step counting, distance, work, the equation (3)/(4) noise draws (the paper's
+evolution runs at e = 0).
 """
 
 from __future__ import annotations

@@ -110,7 +110,7 @@ def main(argv=None):
     genes, meta = C.load_genome(PROG, args.genome)
     out = C.check_out(PROG, args.out)
     seconds = C.trace_seconds(PROG, args.seconds)
-    cfg = C.sim_config(seconds)
+    cfg = C.sim_config(seconds, meta)
 
     n = args.trials
     keys = np.tile(np.asarray(C.trial_keys(args.seed, n)), (2, 1))

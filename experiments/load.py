@@ -247,7 +247,6 @@ def main(argv=None):
         genes, meta = C.load_genome(PROG, args.genome)
     out = C.check_out(PROG, args.out)
     seconds = C.trace_seconds(PROG, args.seconds or args.distance / args.velocity)
-    cfg = C.sim_config(seconds)
 
     evolution = None
     if args.run is not None:
@@ -257,6 +256,7 @@ def main(argv=None):
             evolution = evolve_more(run_dir, gen, args.extra_generations)
         args.genome = str(run_dir / evolve.CHAMPION_FILE)
         genes, meta = C.load_genome(PROG, args.genome)
+    cfg = C.sim_config(seconds, meta)
 
     body_kg = C.body_mass_kg(genes)
     pct = np.linspace(0.0, args.max_load, args.walks)

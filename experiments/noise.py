@@ -144,7 +144,7 @@ def main(argv=None):
         fail(PROG, f"argument --levels: noise levels must be ≥ 0, got {args.levels}")
     genes, meta = C.load_genome(PROG, args.genome)
     out = C.check_out(PROG, args.out)
-    cfg = C.sim_config(C.trace_seconds(PROG, args.seconds))
+    cfg = C.sim_config(C.trace_seconds(PROG, args.seconds), meta)
 
     sc = sweep_scenarios(genes, args.levels, kinds, args.trials, args.velocity, args.seed, cfg)
     res, _ = C.run_batch(cfg, sc, what="noisy walks")

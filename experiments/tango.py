@@ -50,7 +50,19 @@ GA_FLAGS = {
     "es_lr": "--es-lr",
 }
 RUN_FLAGS = {"seed": "--seed", "problem": "--problem", "genes": "--genes", "num_genes": "--genes"}
-EVAL_FLAGS = {"trials": "--trials", "episode_seconds": "--episode-seconds"}
+EVAL_FLAGS = {
+    "trials": "--trials",
+    "episode_seconds": "--episode-seconds",
+    "knee_pressure": "--knee-pressure",
+    "knee_extend_rad_s": "--knee-extend-rad-s",
+}
+# Evaluation settings added after runs were checkpointed, with the value those runs had: a
+# checkpoint without the key resumes as if it held this value.
+LATER_EVAL_DEFAULTS = {
+    "eval.early_exit": True,
+    "eval.knee_pressure": "always",
+    "eval.knee_extend_rad_s": 10.0,
+}
 
 
 class UsageError(Exception):
@@ -148,6 +160,20 @@ def build_parser() -> argparse.ArgumentParser:
         type=_float_in(0.0, math.inf, lo_open=True),
         default=None,
         help="biped: simulated seconds per push trial (default: tangojax.fitness's)",
+    )
+    a(
+        "--knee-pressure",
+        choices=("always", "stance"),
+        default=None,
+        help="biped: foot pressure straightens the knee of every leg (always, default) or of the "
+        "stance leg only (controller.Wiring)",
+    )
+    a(
+        "--knee-extend-rad-s",
+        type=_float_in(0.0, 10.0, lo_open=True),
+        default=None,
+        help="biped: top knee extension speed in rad/s per unit activation, (0, 10] (default 10; "
+        "controller.Wiring)",
     )
     a("--genes", type=_positive_int, default=20, help="sphere: number of genes (default 20)")
     a(
@@ -348,14 +374,19 @@ def _problem(args, mesh=None):
     if args.problem == "sphere":
         if args.init != "random":
             raise UsageError("argument --init: only applies to --problem biped")
-        for flag, v in (("--trials", args.trials), ("--episode-seconds", args.episode_seconds)):
+        for flag, v in (("--trials", args.trials), ("--episode-seconds", args.episode_seconds),
+                        ("--knee-pressure", args.knee_pressure),
+                        ("--knee-extend-rad-s", args.knee_extend_rad_s)):  # fmt: skip
             if v is not None:
                 raise UsageError(f"argument {flag}: only applies to --problem biped")
         meta["genes"] = args.genes
         return problems.sphere(args.genes), args.genes, meta, None
     try:
         eval_cfg = problems.biped_eval_config(
-            trials=args.trials, episode_seconds=args.episode_seconds
+            trials=args.trials,
+            episode_seconds=args.episode_seconds,
+            knee_pressure=args.knee_pressure,
+            knee_extend_rad_s=args.knee_extend_rad_s,
         )
         fitness_fn = problems.biped(eval_cfg, mesh=mesh)
         num_genes = problems.biped_num_genes()
@@ -388,7 +419,8 @@ def _check_out(args, cfg, run_meta, num_genes) -> None:
         if args.force:
             raise UsageError("argument --force: not allowed with --resume")
         try:
-            info = checkpoint.check_compatible(ckpt, cfg, expect=run_meta, num_genes=num_genes)
+            info = checkpoint.check_compatible(ckpt, cfg, expect=run_meta, num_genes=num_genes,
+                                               defaults=LATER_EVAL_DEFAULTS)  # fmt: skip
         except checkpoint.CheckpointError as e:
             if e.field is None:
                 raise UsageError(f"argument --resume: {e}") from None
@@ -545,6 +577,7 @@ def _run(args, cfg, fitness_fn, num_genes, out, run_meta, champion_meta, mesh=No
         progress=not args.no_progress,
         seed_genome=_seed_genome(args),
         mesh=mesh,
+        run_meta_defaults=LATER_EVAL_DEFAULTS,
     )
 
 

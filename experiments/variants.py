@@ -24,6 +24,7 @@ except ImportError:  # running from a checkout without `pip install -e .`
 
 from tangojax.cli import (  # noqa: E402
     Parser,
+    add_wiring_flags,
     any_float,
     fail,
     nonneg_int,
@@ -99,6 +100,7 @@ def main(argv=None) -> int:
         default=1,
         help="walks per variant and speed, each with its own key; means are printed",
     )
+    add_wiring_flags(p)
     p.add_argument("--json", action="store_true", help="last line: one JSON object")
     args = p.parse_args(argv)  # fmt: skip
 
@@ -107,7 +109,9 @@ def main(argv=None) -> int:
     from tangojax import genome
 
     try:
-        g0, _ = genome.load(args.genome)
+        g0, meta = genome.load(args.genome)
+        wiring = genome.wiring(meta, knee_pressure=args.knee_pressure,
+                               knee_extend_rad_s=args.knee_extend_rad_s)  # fmt: skip
     except ValueError as e:
         fail(PROG, f"argument --genome: {e}")
     slots = gene_slots()
@@ -124,7 +128,7 @@ def main(argv=None) -> int:
     from tangojax import sim
 
     n, s, k = len(rows), len(args.velocities), args.trials
-    run = sim.make_batched_rollout(sim.SimConfig(seconds=args.seconds))
+    run = sim.make_batched_rollout(sim.SimConfig(seconds=args.seconds, wiring=wiring))
     genes = jnp.repeat(jnp.asarray(np.stack(rows)), s * k, axis=0)  # (variant, speed, trial)
     v = jnp.tile(jnp.repeat(jnp.asarray(args.velocities, jnp.float32), k), n)
     keys = jax.random.split(jax.random.PRNGKey(args.seed), n * s * k)
@@ -132,6 +136,8 @@ def main(argv=None) -> int:
     up = res.seconds_walked.reshape(n, s, k).mean(axis=2)
     steps = (res.steps_forward + res.steps_backward).reshape(n, s, k).mean(axis=2)
     fires = res.reflex_fires.sum(axis=-1).reshape(n, s, k).mean(axis=2)
+    print(f"wiring: knee pressure {wiring.knee_pressure}, knee extension "
+          f"{wiring.knee_extend_rad_s:g} rad/s")  # fmt: skip
     print("push m/s: " + " ".join(f"{x:+.2f}" for x in args.velocities))
     report = []
     for i, label in enumerate(["(as given)"] + args.set):

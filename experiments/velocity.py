@@ -125,7 +125,7 @@ def main(argv=None):
     genes, meta = C.load_genome(PROG, args.genome)
     out = C.check_out(PROG, args.out)
     seconds = C.trace_seconds(PROG, args.seconds)
-    cfg = C.sim_config(seconds)
+    cfg = C.sim_config(seconds, meta)
     all_v = conditions(args.velocities, args.timing)
 
     res, trace = C.run_batch(cfg, scenarios(genes, all_v, args.trials, args.seed, cfg))

@@ -10,7 +10,15 @@ import json
 import sys
 import time
 
-from tangojax.cli import Parser, any_float, fail, nonneg_float, nonneg_int, positive_float
+from tangojax.cli import (
+    Parser,
+    add_wiring_flags,
+    any_float,
+    fail,
+    nonneg_float,
+    nonneg_int,
+    positive_float,
+)
 
 
 def parse(argv):
@@ -47,20 +55,23 @@ def parse(argv):
         help="one-sided (default): the push never pulls; two-sided: the I-P force may also brake "
         "(the default before 2026-12-14, which evolution exploited; results/EVOLUTION.md)",
     )
+    add_wiring_flags(p)
     p.add_argument("--json", action="store_true", help="last line: one JSON object")
     return p.parse_args(argv)  # fmt: skip
 
 
-def walk(genes, velocity, seconds, seed=0, noise=0.0, load_pct=0.0, one_sided=True):
-    """Run one pushed walk; returns a dict of its numbers."""
+def walk(genes, velocity, seconds, seed=0, noise=0.0, load_pct=0.0, one_sided=True, wiring=None):
+    """Run one pushed walk (`wiring`: a controller.Wiring, default the paper's); returns a dict
+    of its numbers."""
     import jax
     import jax.numpy as jnp
 
-    from tangojax import body, fitness, sim
+    from tangojax import body, controller, fitness, sim
 
+    wiring = controller.PAPER if wiring is None else wiring
     params = body.from_genes(jnp.asarray(genes[: body.NUM_GENES]))
     load_kg = float(params.total_mass_kg()) * load_pct / 100.0
-    cfg = sim.SimConfig(seconds=seconds, push_one_sided=one_sided)
+    cfg = sim.SimConfig(seconds=seconds, push_one_sided=one_sided, wiring=wiring)
     sc = sim.scenario(genes, jax.random.PRNGKey(seed), velocity, noise, noise, load_kg, seconds)
     run = jax.jit(lambda s: sim.rollout(body.base_model(), s, cfg)[0])
     r = jax.device_get(run(sc))
@@ -87,6 +98,10 @@ def walk(genes, velocity, seconds, seed=0, noise=0.0, load_pct=0.0, one_sided=Tr
         # equation (2) in body units: fitness = t / ((1 + p)(1 + z)(1 + x)(1 + f))
         "fitness_terms": dict(zip("tpzxf", map(float, fitness.fitness_terms(r)), strict=True)),
         "reflex_fires": [int(v) for v in r.reflex_fires],  # left, right network
+        "wiring": {
+            "knee_pressure": wiring.knee_pressure,
+            "knee_extend_rad_s": wiring.knee_extend_rad_s,
+        },
     }
 
 
@@ -98,16 +113,23 @@ def main(argv=None):
         genes, meta = genome.load(args.genome)
     except ValueError as exc:
         fail("walk.py", f"--genome: {exc}")
+    try:
+        wiring = genome.wiring(meta, knee_pressure=args.knee_pressure,
+                               knee_extend_rad_s=args.knee_extend_rad_s)  # fmt: skip
+    except ValueError as exc:
+        fail("walk.py", f"--genome: its recorded wiring is invalid: {exc}")
     t0 = time.time()
     one_sided = args.push == "one-sided"
-    out = walk(genes, args.velocity, args.seconds, args.seed, args.noise, args.load, one_sided)
+    out = walk(genes, args.velocity, args.seconds, args.seed, args.noise, args.load, one_sided,
+               wiring)  # fmt: skip
     wall = time.time() - t0
     state = "FELL" if out["fell"] else "stayed up"
     src = meta.get("source", "file")
     print(
         f"genome {args.genome} ({src}), pushed at {args.velocity:+.2f} m/s "
         f"for {args.seconds:g} s ({args.push} push), noise {100 * args.noise:g} %, "
-        f"load {args.load:g} %"
+        f"load {args.load:g} %, knee pressure {wiring.knee_pressure}, knee extension "
+        f"{wiring.knee_extend_rad_s:g} rad/s"
     )
     print(
         f"  {state} after {out['seconds_walked']:.2f} s; walked {out['distance_m']:+.2f} m at "

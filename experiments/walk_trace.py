@@ -18,7 +18,7 @@ try:
 except ImportError:  # running from a checkout without `pip install -e .`
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from tangojax.cli import Parser, fail, positive_float  # noqa: E402
+from tangojax.cli import Parser, add_wiring_flags, fail, positive_float  # noqa: E402
 
 PROG = "walk_trace.py"
 HEADER = ("   t      x  pitch  hipL  knL  hipR  knR |  F_L  F_R | winL winR |"
@@ -34,6 +34,7 @@ def main(argv=None) -> int:
     p.add_argument("--seed", type=int, default=11, help="PRNG seed (11)")
     p.add_argument("--push", choices=("one-sided", "two-sided"), default="one-sided",
                    help="push law (walk.py --push)")  # fmt: skip
+    add_wiring_flags(p)
     args = p.parse_args(argv)
     import jax
     import numpy as np
@@ -42,11 +43,13 @@ def main(argv=None) -> int:
     from tangojax import controller as C
 
     try:
-        genes, _ = genome.load(args.genome)
+        genes, meta = genome.load(args.genome)
+        wiring = genome.wiring(meta, knee_pressure=args.knee_pressure,
+                               knee_extend_rad_s=args.knee_extend_rad_s)  # fmt: skip
     except ValueError as e:
         fail(PROG, f"argument --genome: {e}")
     cfg = sim.SimConfig(seconds=args.seconds, record_every=1,
-                        push_one_sided=args.push == "one-sided")  # fmt: skip
+                        push_one_sided=args.push == "one-sided", wiring=wiring)  # fmt: skip
     sc = sim.scenario(genes, jax.random.PRNGKey(args.seed), args.velocity)
     res, tr = jax.device_get(jax.jit(lambda s: sim.rollout(body.base_model(), s, cfg))(sc))
     q, y, ff = tr.qpos, tr.neurons, tr.foot_force_n

@@ -111,10 +111,17 @@ def _first_difference(saved: dict, now: dict) -> str | None:
 
 
 def check_compatible(
-    directory, cfg: ga.GAConfig, *, expect: dict | None = None, num_genes: int | None = None
+    directory,
+    cfg: ga.GAConfig,
+    *,
+    expect: dict | None = None,
+    num_genes: int | None = None,
+    defaults: dict | None = None,
 ) -> dict:
     """Refuse (CheckpointError) unless `directory` has a checkpoint matching cfg / expect.
 
+    defaults: for keys of `expect` added after older checkpoints were written, the value those
+    runs had; a checkpoint that lacks such a key is read as holding it.
     The message (and `.field`) names the first differing field. Returns the saved info.
     Reads metadata only; creates nothing.
     """
@@ -134,10 +141,10 @@ def check_compatible(
         )
     for key, value in (expect or {}).items():
         # JSON round trip so tuples/lists and ints/floats compare as they were stored.
-        if json.loads(json.dumps(value)) != info["run"].get(key):
+        saved = info["run"].get(key, (defaults or {}).get(key))
+        if json.loads(json.dumps(value)) != saved:
             raise CheckpointError(
-                f"'{key}' differs from the checkpoint "
-                f"(checkpoint: {info['run'].get(key)!r}, now: {value!r})",
+                f"'{key}' differs from the checkpoint (checkpoint: {saved!r}, now: {value!r})",
                 key,
             )
     genes = info["num_genes"]
@@ -156,17 +163,19 @@ def restore_latest(
     expect: dict | None = None,
     num_genes: int | None = None,
     mesh=None,
+    defaults: dict | None = None,
 ) -> ga.GAState:
     """Restore the newest checkpoint in `directory` (after `check_compatible`).
 
     Raises CheckpointError when there is none, when `cfg` differs from the saved config, or
-    when a key of `expect` differs from the saved run metadata. With a `mesh` the arrays are
+    when a key of `expect` differs from the saved run metadata (`defaults` as in
+    `check_compatible`). With a `mesh` the arrays are
     read onto all of its devices (every process gets its copy); the checkpoint may have been
     written on any number of devices. The result is uncommitted either way.
     """
     import orbax.checkpoint as ocp
 
-    info = check_compatible(directory, cfg, expect=expect, num_genes=num_genes)
+    info = check_compatible(directory, cfg, expect=expect, num_genes=num_genes, defaults=defaults)
     template = ga.init(jax.random.PRNGKey(0), cfg, info["num_genes"])
     if _layout(template) != info["layout"]:
         raise CheckpointError(f"checkpoint in {directory} has an incompatible state layout")

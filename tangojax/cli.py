@@ -42,6 +42,21 @@ positive_int = _number(int, lambda v: v > 0, "a whole number > 0")
 nonneg_int = _number(int, lambda v: v >= 0, "a whole number ≥ 0")
 
 
+def add_wiring_flags(p: argparse.ArgumentParser) -> None:
+    """--knee-pressure / --knee-extend-rad-s: override the controller wiring that a genome file
+    records (tangojax.controller.Wiring; tango.py writes it into champion.npz)."""
+    p.add_argument(
+        "--knee-pressure",
+        choices=("always", "stance"),
+        default=None,
+        help="(h) foot pressure straightens every knee (always) or the stance knee "
+        "only (default: as the genome file records, else always)",
+    )
+    p.add_argument("--knee-extend-rad-s", type=_number(float, lambda v: 0 < v <= 10, "in (0, 10]"),
+                   default=None, help="top knee extension speed, rad/s per unit activation "
+                   "(default: as the genome file records, else 10)")  # fmt: skip
+
+
 def git_commit(path) -> str | None:
     """HEAD of the git checkout holding `path` (+ '+dirty' if tracked files changed), or None."""
     import subprocess

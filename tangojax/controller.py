@@ -22,6 +22,8 @@ Actuators (Fig. 2) take a desired velocity and a maximum torque; where the paper
 
 from __future__ import annotations
 
+import dataclasses
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -60,6 +62,34 @@ T_SCALE_NM = (100.0, 100.0, 100.0)
 PULSE_STATE = 1.0  # stepping pulse: y_FWD ← +PULSE_STATE |σ_STR|, y_BWD ← −PULSE_STATE |σ_STR|
 PULSE_TAU_SPAN = 4.0  # pulse τ = τ_FWD/BWD · (1 + PULSE_TAU_SPAN |σ_DEC|): more DEC, slower decay
 CHARGE_MAX_S = 1e3  # recharge counter saturates here (init_state starts fully charged)
+
+
+@dataclasses.dataclass(frozen=True)
+class Wiring:
+    """Static variants of the knee's wiring (hashable; changing them recompiles). The defaults
+    are Fig. 2 as read first; results/EVOLUTION.md (session 3) has the measurements behind the
+    others."""
+
+    # (h) foot pressure → knee straightening: "always" (every leg), or "stance" (gated by the winner
+    # like (b)/(g): a swing leg's knee stays passive even on a loaded foot, so a reflex can lift it)
+    knee_pressure: str = "always"
+    # top knee EXTENSION speed per unit activation (rad/s); flexion (m) keeps V_SCALE_RAD_S[1].
+    # Below 10, a knee that lands bent resists the load instead of snapping straight under it,
+    # which launched the body off the ground.
+    knee_extend_rad_s: float = V_SCALE_RAD_S[1]
+
+    def validate(self) -> None:
+        """Raise ValueError naming the offending field."""
+        if self.knee_pressure not in ("always", "stance"):
+            raise ValueError(
+                f"knee_pressure must be 'always' or 'stance', got {self.knee_pressure!r}"
+            )
+        if not 0 < self.knee_extend_rad_s <= V_SCALE_RAD_S[1]:
+            raise ValueError(f"knee_extend_rad_s must be in (0, {V_SCALE_RAD_S[1]:g}], got "
+                             f"{self.knee_extend_rad_s!r}")  # fmt: skip
+
+
+PAPER = Wiring()
 
 # --- Genes: each a value in [0, 1] mapped linearly (or log-linearly) onto [lo, hi] --------------
 # (field, size, lo, hi, log, hand-set value(s) in physical units); rows follow ControllerParams.
@@ -166,18 +196,21 @@ def activations(params: ControllerParams, state: ControllerState) -> jax.Array:
     return a.at[:, WH].set(ctrnn.gated(a[:, WH], s))  # (g) inhibited in stance
 
 
-def commands(params: ControllerParams, state: ControllerState) -> Commands:
+def commands(params: ControllerParams, state: ControllerState, wiring: Wiring = PAPER) -> Commands:
     """Actuator commands read from the motor neurons HV/HT, KV, AV of `state`."""
     a = activations(params, state)
     velocity = a[:, jnp.array([HV, KV, AV])]
     torque = jnp.abs(a[:, jnp.array([HT, KV, AV])])  # hip from (e); knee, ankle = |velocity|
-    return Commands(
-        v_desired_rad_s=jnp.asarray(V_SCALE_RAD_S) * velocity,
-        max_torque_nm=jnp.asarray(T_SCALE_NM) * torque,
-    )
+    v = jnp.asarray(V_SCALE_RAD_S) * velocity
+    if wiring.knee_extend_rad_s != V_SCALE_RAD_S[1]:  # knee + = flexed: extension is v < 0
+        knee = v[:, 1]
+        v = v.at[:, 1].set(jnp.where(knee < 0, velocity[:, 1] * wiring.knee_extend_rad_s, knee))
+    return Commands(v_desired_rad_s=v, max_torque_nm=jnp.asarray(T_SCALE_NM) * torque)
 
 
-def _drive(p: ControllerParams, state: ControllerState, a: jax.Array, s: Sensors) -> jax.Array:
+def _drive(
+    p: ControllerParams, state: ControllerState, a: jax.Array, s: Sensors, wiring: Wiring = PAPER
+) -> jax.Array:
     """(2, N_PER_LEG) synaptic + external input of every neuron (the bracket of equation 1)."""
     o = a[::-1]  # the other leg's outputs
     hip, hip_vel, ankle = s.joint_angle_rad[:, 0], s.joint_vel_rad_s[:, 0], s.joint_angle_rad[:, 2]
@@ -186,6 +219,9 @@ def _drive(p: ControllerParams, state: ControllerState, a: jax.Array, s: Sensors
     pitch, rate, vx = two(s.pitch_rad), two(s.pitch_rate_rad_s), two(s.torso_vel_x_m_s)
     win = jnp.tanh(state.y[:, WIN])
     w = p.w_hip_vel
+    pressure = s.foot_force_n / FORCE_REF_N
+    if wiring.knee_pressure == "stance":
+        pressure = pressure * stance(state)
     rows = [
         WTA_SELF * win - WTA_CROSS * win[::-1] + WTA_INPUT * (contact - contact[::-1]),  # WIN
         p.w_com @ jnp.stack([pitch, rate, hip, vx]),  # COM (c)
@@ -193,7 +229,7 @@ def _drive(p: ControllerParams, state: ControllerState, a: jax.Array, s: Sensors
         p.w_swing_hip[0] * hip + p.w_swing_hip[1] * o[:, COM],  # WH (f)
         w[0] * a[:, SH] + w[1] * a[:, WH] + w[2] * a[:, FWD] + w[3] * a[:, BWD],  # HV (l)
         p.w_hip_torque[0] * (hip_vel - V_SCALE_RAD_S[0] * a[:, HV]),  # HT (e)
-        p.w_knee[0] * s.foot_force_n / FORCE_REF_N + p.w_knee[1] * a[:, BWD],  # KV (h)(m)
+        p.w_knee[0] * pressure + p.w_knee[1] * a[:, BWD],  # KV (h)(m)
         p.w_ankle[0] * ankle + p.w_ankle[1] * a[:, COM],  # AV (i)(j)
         jnp.zeros(2),  # FWD: set by the reflex, then decays
         jnp.zeros(2),  # BWD
@@ -204,10 +240,11 @@ def _drive(p: ControllerParams, state: ControllerState, a: jax.Array, s: Sensors
 
 
 def step(
-    params: ControllerParams, state: ControllerState, sensors: Sensors
+    params: ControllerParams, state: ControllerState, sensors: Sensors, wiring: Wiring = PAPER
 ) -> tuple[ControllerState, Commands]:
     """One network update per physics step: all neurons update from the previous outputs, then
-    the reflex may set FWD/BWD, and the commands are read from the new state."""
+    the reflex may set FWD/BWD, and the commands are read from the new state. `wiring` is
+    static (a Python value, not traced)."""
     p = params
     a = activations(p, state)
     # "The greater the magnitude of the rate the slower the decay of the pulse over time."
@@ -216,7 +253,9 @@ def step(
     tau = tau.at[:, FWD].multiply(slow).at[:, BWD].multiply(slow)
     key, sub = jax.random.split(state.key)
     noise = ctrnn.draw_noise(sub, (2, N_PER_LEG))
-    y = ctrnn.leaky_step(state.y, _drive(p, state, a, sensors), tau, ctrnn.NETWORK_DT, noise)
+    y = ctrnn.leaky_step(
+        state.y, _drive(p, state, a, sensors, wiring), tau, ctrnn.NETWORK_DT, noise
+    )
 
     # Stepping reflex (k): a charged swing foot fires when the stance leg's COM passes a threshold;
     # the pulse starts at the strength neuron's magnitude, + forward, − backward.
@@ -232,4 +271,4 @@ def step(
     charge = jnp.where(fwd | bwd, 0.0, jnp.minimum(charge, CHARGE_MAX_S))
 
     new = ControllerState(y=y, charge_s=charge, key=key)
-    return new, commands(p, new)
+    return new, commands(p, new, wiring)

@@ -175,11 +175,13 @@ def run(
     log: Callable[[str], None] | None = None,
     seed_genome=None,
     mesh=None,
+    run_meta_defaults: dict | None = None,
 ) -> RunResult:
     """Evolve to `generations` total, writing metrics.jsonl, checkpoints/, champion.npz.
 
     run_meta: JSON-able run settings that must not change on resume (seed, problem, ...);
     stored with each checkpoint and checked by `checkpoint.restore_latest`.
+    run_meta_defaults: values of run_meta keys that older checkpoints lack (`check_compatible`).
     champion_meta: extra npz entries for champion.npz (e.g. the eval config walk.py needs).
     mesh: the devices `fitness_fn` shards over (`shard.make_mesh`); the device count may differ
     between a run and its resume.
@@ -195,8 +197,9 @@ def run(
     wall0 = 0.0
     if resume:
         state = checkpoint.restore_latest(
-            ckpt_dir, cfg, expect=run_meta, num_genes=num_genes, mesh=mesh
-        )
+            ckpt_dir, cfg, expect=run_meta, num_genes=num_genes, mesh=mesh,
+            defaults=run_meta_defaults,
+        )  # fmt: skip
         wall0 = float(checkpoint.read_metadata(ckpt_dir).get("wall_s", 0.0))
         if writer:
             _truncate_metrics(metrics_path, int(state.generation))

@@ -15,7 +15,7 @@ import dataclasses
 import jax
 import jax.numpy as jnp
 
-from tangojax import sim
+from tangojax import controller, sim
 
 NUM_GENES = sim.NUM_GENES
 
@@ -32,9 +32,15 @@ class EvalConfig:
     internal_noise: float = 0.0  # e of equation (3) during evolution (fraction)
     external_noise: float = 0.0  # e of equation (4) during evolution (fraction)
     early_exit: bool = True  # stop a batch once all its walks fell (sim.SimConfig.early_exit)
+    knee_pressure: str = "always"  # controller.Wiring.knee_pressure
+    knee_extend_rad_s: float = 10.0  # controller.Wiring.knee_extend_rad_s
+
+    def wiring(self) -> controller.Wiring:
+        return controller.Wiring(self.knee_pressure, self.knee_extend_rad_s)
 
     def sim_config(self) -> sim.SimConfig:
-        return sim.SimConfig(seconds=self.episode_seconds, early_exit=self.early_exit)
+        return sim.SimConfig(seconds=self.episode_seconds, early_exit=self.early_exit,
+                             wiring=self.wiring())  # fmt: skip
 
     def validate(self) -> None:
         """Raise ValueError naming the offending field."""
@@ -48,6 +54,7 @@ class EvalConfig:
             raise ValueError(f"fitness_units must be 'body' or 'si', got {self.fitness_units!r}")
         if self.internal_noise < 0 or self.external_noise < 0:
             raise ValueError("noise levels must be ≥ 0")
+        self.wiring().validate()
 
 
 def fitness_from_result(r: sim.Result, units: str = "body") -> jax.Array:

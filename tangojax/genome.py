@@ -9,6 +9,8 @@ import numpy as np
 
 from tangojax import body, controller, sim
 
+WIRING_KEYS = ("knee_pressure", "knee_extend_rad_s")  # champion.npz: eval_<key> (tango.py)
+
 
 def handset() -> np.ndarray:
     """The documented hand-set genome: nominal body ++ `controller.handset()`."""
@@ -53,3 +55,15 @@ def save(path: str, genes, **meta) -> None:
     extra = {k: np.asarray(v) for k, v in meta.items()}
     np.savez(tmp, genes=np.asarray(genes, np.float32), **extra)
     os.replace(tmp, path)
+
+
+def wiring(meta: dict, **overrides) -> controller.Wiring:
+    """The controller wiring a genome was evolved with, from its champion.npz metadata
+    (`eval_knee_pressure`, `eval_knee_extend_rad_s`); the paper's where none is recorded.
+    `overrides` (knee_pressure=…, knee_extend_rad_s=…; None = keep) take precedence."""
+    base = controller.PAPER
+    kw = {k: meta.get(f"eval_{k}", getattr(base, k)) for k in WIRING_KEYS}
+    kw.update({k: v for k, v in overrides.items() if v is not None and k in WIRING_KEYS})
+    w = controller.Wiring(str(kw["knee_pressure"]), float(kw["knee_extend_rad_s"]))
+    w.validate()
+    return w

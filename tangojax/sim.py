@@ -48,6 +48,7 @@ class SimConfig:
     # whole batch is done). Same Result as running on, except that a divergence after the fall no
     # longer counts. False keeps the lock-step scan (benchmarks, traces always scan).
     early_exit: bool = True
+    wiring: controller.Wiring = controller.PAPER  # static knee-wiring variant (controller.Wiring)
 
     @property
     def n_steps(self) -> int:
@@ -192,7 +193,7 @@ def rollout(base_model: mjx.Model, sc: Scenario, cfg: SimConfig):
         d = c.data
         k = jax.random.fold_in(k_run, i)
         k_act, k_ext = jax.random.split(k)
-        ctrl_state, cmd = controller.step(ctrl_params, c.ctrl_state, c.sensors)
+        ctrl_state, cmd = controller.step(ctrl_params, c.ctrl_state, c.sensors, cfg.wiring)
         v_des = cmd.v_desired_rad_s.reshape(6) * act_scale
         t_max = cmd.max_torque_nm.reshape(6) * act_scale
         if cfg.noise:  # eq. (3) per-step actuator noise in [−e/10, e/10]

@@ -75,6 +75,20 @@ def test_refuses_changed_config_naming_the_field(tmp_path):
         checkpoint.restore_latest(tmp_path, CFG, num_genes=GENES + 1)
 
 
+def test_settings_added_later_resume_old_checkpoints_at_their_old_value(tmp_path):
+    """A key of `expect` that an older checkpoint lacks matches only its `defaults` value."""
+    checkpoint.save(tmp_path, ga.init(jax.random.PRNGKey(0), CFG, GENES), CFG, meta={"seed": 1})
+    old = {"eval.early_exit": True}
+    info = checkpoint.check_compatible(tmp_path, CFG, expect={"seed": 1, **old}, defaults=old)
+    assert info["step"] == 0
+    with pytest.raises(checkpoint.CheckpointError, match="'eval.early_exit'") as e:
+        checkpoint.restore_latest(tmp_path, CFG, expect={"seed": 1, "eval.early_exit": False},
+                                  defaults=old)  # fmt: skip
+    assert e.value.field == "eval.early_exit"
+    with pytest.raises(checkpoint.CheckpointError, match="'eval.early_exit'"):  # no defaults
+        checkpoint.check_compatible(tmp_path, CFG, expect={"seed": 1, **old})
+
+
 def test_refuses_when_there_is_no_checkpoint_and_creates_nothing(tmp_path):
     missing = tmp_path / "nope"
     with pytest.raises(checkpoint.CheckpointError, match="no checkpoint"):

@@ -194,6 +194,47 @@ def test_knee_is_unactuated_in_swing_and_held_straight_in_stance():
     assert float(cmd.max_torque_nm[L, 1]) > 50.0  # the stance knee carries the body
 
 
+def test_stance_knee_wiring_leaves_a_loaded_swing_knee_passive_and_slows_extension():
+    """controller.Wiring("stance", 1.0): (h) only in stance (winner-gated), extension at most
+    1 rad/s per unit activation with the same torque; flexion (m) keeps its full speed."""
+    w = controller.Wiring(knee_pressure="stance", knee_extend_rad_s=1.0)
+    f = jax.jit(lambda p, st, s: controller.step(p, st, s, w))
+    paper = controller.init_state(jax.random.PRNGKey(0))
+    gated = paper
+    for _ in range(20):  # both feet loaded; the left leg is in stance (init_state)
+        paper, c_paper = step(P, paper, sensors((200.0, 200.0)))
+        gated, c_gated = f(P, gated, sensors((200.0, 200.0)))
+    assert float(c_paper.v_desired_rad_s[R, 1]) < -3.0  # paper: both knees driven straight
+    assert abs(float(c_gated.v_desired_rad_s[R, 1])) < 0.05  # swing knee passive though loaded
+    assert float(c_gated.max_torque_nm[R, 1]) < 0.5
+    # the stance knee (stance-ness ≈ 0.9997): same torque, one tenth of the extension speed
+    np.testing.assert_allclose(float(c_gated.max_torque_nm[L, 1]),
+                               float(c_paper.max_torque_nm[L, 1]), rtol=1e-3)  # fmt: skip
+    np.testing.assert_allclose(float(c_gated.v_desired_rad_s[L, 1]),
+                               0.1 * float(c_paper.v_desired_rad_s[L, 1]), rtol=1e-3)  # fmt: skip
+    # flexion: a backward pulse on the swing leg flexes its knee at the full 10 rad/s scale
+    gated = gated.replace(y=gated.y.at[R, C.BWD].set(-3.0))
+    _, c_gated = f(P, gated, sensors((400.0, 0.0)))  # right foot unloaded: no (h) either way
+    _, c_paper = step(P, gated, sensors((400.0, 0.0)))
+    assert float(c_gated.v_desired_rad_s[R, 1]) > 1.0
+    np.testing.assert_allclose(float(c_gated.v_desired_rad_s[R, 1]),
+                               float(c_paper.v_desired_rad_s[R, 1]), rtol=1e-4)  # fmt: skip
+
+
+def test_wiring_is_read_from_genome_metadata_and_validated():
+    from tangojax import genome
+
+    assert genome.wiring({}) == controller.PAPER == controller.Wiring("always", 10.0)
+    meta = {"eval_knee_pressure": "stance", "eval_knee_extend_rad_s": 1.0}
+    assert genome.wiring(meta) == controller.Wiring("stance", 1.0)
+    assert genome.wiring(meta, knee_pressure="always", knee_extend_rad_s=None) == controller.Wiring(
+        "always", 1.0
+    )
+    for bad in ({"eval_knee_pressure": "swing"}, {"eval_knee_extend_rad_s": 0.0}):
+        with pytest.raises(ValueError, match="knee_"):
+            genome.wiring(bad)
+
+
 def test_commands_are_in_body_joint_order_and_ankle_is_a_spring():
     st = controller.init_state(jax.random.PRNGKey(0))
     ang = [[0.0, 0.0, 0.05], [0.0, 0.0, -0.05]]  # ankle + = toes up

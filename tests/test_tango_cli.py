@@ -139,6 +139,10 @@ def tango():
         (["--episode-seconds", "0"], "--episode-seconds"),
         (["--trials", "0"], "--trials"),
         (["--trials", "3"], "--trials"),  # sphere takes no trials
+        (["--knee-pressure", "stance"], "--knee-pressure"),  # nor a controller wiring
+        (["--knee-pressure", "swing"], "--knee-pressure"),
+        (["--knee-extend-rad-s", "0"], "--knee-extend-rad-s"),
+        (["--knee-extend-rad-s", "11"], "--knee-extend-rad-s"),
         (["--strategy", "NoSuchES"], "--strategy"),
         (["--strategy", "OpenES", "--pop", "7"], "--pop"),
         (["--resume"], "--resume"),  # nothing to resume
