@@ -5,9 +5,9 @@
 
 Row 0 is the genome as given; each --set is one more row. A --set assigns physical values (the
 units of tangojax.controller.GENE_TABLE and tangojax.body.GENE_TABLE) to named genes; an index
-picks one entry of a vector field, no index sets them all. Prints seconds up, steps and reflex
-pulses per push speed, means over --trials keys (for reading why a genome falls:
-results/EVOLUTION.md).
+picks one entry of a vector field, no index sets them all. Prints seconds up, steps, reflex
+pulses and seconds with both feet in the air (hops) per push speed, means over --trials keys
+(for reading why a genome falls: results/EVOLUTION.md).
 """
 
 from __future__ import annotations
@@ -136,6 +136,7 @@ def main(argv=None) -> int:
     up = res.seconds_walked.reshape(n, s, k).mean(axis=2)
     steps = (res.steps_forward + res.steps_backward).reshape(n, s, k).mean(axis=2)
     fires = res.reflex_fires.sum(axis=-1).reshape(n, s, k).mean(axis=2)
+    flight = res.flight_s.reshape(n, s, k).mean(axis=2)
     print(f"wiring: knee pressure {wiring.knee_pressure}, knee extension "
           f"{wiring.knee_extend_rad_s:g} rad/s")  # fmt: skip
     print("push m/s: " + " ".join(f"{x:+.2f}" for x in args.velocities))
@@ -143,9 +144,11 @@ def main(argv=None) -> int:
     for i, label in enumerate(["(as given)"] + args.set):
         print(f"{label}\n  up s   {' '.join(f'{x:5.2f}' for x in up[i])}\n"
               f"  steps  {' '.join(f'{x:5.1f}' for x in steps[i])}\n"
-              f"  pulses {' '.join(f'{x:5.1f}' for x in fires[i])}")  # fmt: skip
+              f"  pulses {' '.join(f'{x:5.1f}' for x in fires[i])}\n"
+              f"  flight {' '.join(f'{x:5.2f}' for x in flight[i])}")  # fmt: skip
         report.append({"set": label, "seconds_up": up[i].tolist(), "steps": steps[i].tolist(),
-                       "reflex_pulses": fires[i].tolist()})  # fmt: skip
+                       "reflex_pulses": fires[i].tolist(),
+                       "flight_s": flight[i].tolist()})  # fmt: skip
     if args.json:
         print(
             json.dumps(

@@ -98,6 +98,7 @@ def walk(genes, velocity, seconds, seed=0, noise=0.0, load_pct=0.0, one_sided=Tr
         # equation (2) in body units: fitness = t / ((1 + p)(1 + z)(1 + x)(1 + f))
         "fitness_terms": dict(zip("tpzxf", map(float, fitness.fitness_terms(r)), strict=True)),
         "reflex_fires": [int(v) for v in r.reflex_fires],  # left, right network
+        "flight_s": float(r.flight_s),  # both feet in the air: a hop, not a walk
         "wiring": {
             "knee_pressure": wiring.knee_pressure,
             "knee_extend_rad_s": wiring.knee_extend_rad_s,
@@ -134,7 +135,7 @@ def main(argv=None):
     print(
         f"  {state} after {out['seconds_walked']:.2f} s; walked {out['distance_m']:+.2f} m at "
         f"{out['mean_velocity']:+.3f} m/s; steps {out['steps_forward']} forward, "
-        f"{out['steps_backward']} backward"
+        f"{out['steps_backward']} backward; both feet in the air {out['flight_s']:.2f} s"
     )
     print(f"  mean torque {out['mean_torque']:.1f} N·m, torque integral "
           f"{out['torque_integral']:.0f} N·m·s, work {out['mechanical_work_j']:.0f} J, "

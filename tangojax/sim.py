@@ -96,6 +96,7 @@ class Result:
     body_mass_kg: jax.Array  # total mass of this (noisy, loaded) body
     hip_height_m: jax.Array  # its standing hip height
     reflex_fires: jax.Array  # (2,) stepping-reflex pulses (k) of the left, right network
+    flight_s: jax.Array  # time walked with both feet in the air (hopping, not walking) (s)
 
 
 @struct.dataclass
@@ -144,7 +145,7 @@ class _Carry:
     alive: jax.Array
     diverged: jax.Array
     t_walked: jax.Array
-    sums: jax.Array  # (6,) Σ torque, Σ|acc z|, Σ|pitch|, Σ|F|, Σ|τ·ω|, count
+    sums: jax.Array  # (7,) Σ torque, Σ|acc z|, Σ|pitch|, Σ|F|, Σ|τ·ω|, count, Σ both feet up
     feet: FootState
     x_start: jax.Array  # hip x at t = 0 (m)
     x_last: jax.Array  # hip x at the last walked step (m)
@@ -186,7 +187,7 @@ def rollout(base_model: mjx.Model, sc: Scenario, cfg: SimConfig):
     zero = jnp.zeros((), jnp.float32)
     feet0 = FootState(jnp.zeros(2, bool), jnp.zeros(2), jnp.zeros(2))
     carry0 = _Carry(d0, body.read_sensors(m, d0), controller.init_state(k_ctrl), zero,
-                    jnp.bool_(True), jnp.bool_(False), zero, jnp.zeros(6), feet0,
+                    jnp.bool_(True), jnp.bool_(False), zero, jnp.zeros(7), feet0,
                     d0.qpos[0], d0.qpos[0], jnp.zeros(2))  # fmt: skip
 
     def step(c: _Carry, i):
@@ -225,15 +226,16 @@ def rollout(base_model: mjx.Model, sc: Scenario, cfg: SimConfig):
         alive = c.alive & finite & upright
         count = (c.alive & in_time).astype(jnp.float32)  # this step was walked
         omega = d_new.qvel[3:9]
-        row = jnp.stack([jnp.abs(tau).sum(), jnp.abs(d_new.qacc[1]), jnp.abs(d_new.qpos[2]),
-                         jnp.abs(push), jnp.abs(tau * omega).sum(), 1.0])  # fmt: skip
-        row = jnp.where(jnp.isfinite(row), row, 0.0)
-        sums = c.sums + count * row
-
         s_new = body.read_sensors(m, d_new)
         ff = s_new.foot_force_n
         foot_x = d_new.xipos[jnp.array([body.FOOT_L, body.FOOT_R]), 0]
         feet = detect_steps(c.feet, ff, foot_x, weight_n, count)
+
+        row = jnp.stack([jnp.abs(tau).sum(), jnp.abs(d_new.qacc[1]), jnp.abs(d_new.qpos[2]),
+                         jnp.abs(push), jnp.abs(tau * omega).sum(), 1.0,
+                         jnp.all(feet.in_air).astype(jnp.float32)])  # fmt: skip
+        row = jnp.where(jnp.isfinite(row), row, 0.0)
+        sums = c.sums + count * row
 
         x_last = jnp.where(count > 0, d_new.qpos[0], c.x_last)
         fired = (ctrl_state.charge_s == 0.0) & (c.ctrl_state.charge_s > 0.0)
@@ -288,6 +290,7 @@ def rollout(base_model: mjx.Model, sc: Scenario, cfg: SimConfig):
         body_mass_kg=params.total_mass_kg(),
         hip_height_m=stand_h,
         reflex_fires=c.fires,
+        flight_s=c.sums[6] * dt,
     )
     return res, trace
 
