@@ -130,10 +130,11 @@ def command(prog: str, argv) -> str:
 
 def sim_config(seconds: float, meta: dict | None = None) -> sim.SimConfig:
     """The SimConfig of every script: traces on, noise terms compiled in (e = 0 is a plain walk),
-    and the controller wiring recorded in the genome's metadata `meta` (`genome.wiring`)."""
+    and the controller wiring and hop limit recorded in the genome's metadata `meta`."""
     n = max(1, round(seconds / TRACE_DT_S))
     return sim.SimConfig(seconds=n * TRACE_DT_S, record_every=RECORD_EVERY, noise=True,
-                         wiring=genome.wiring(meta or {}))  # fmt: skip
+                         wiring=genome.wiring(meta or {}),
+                         max_flight_s=genome.max_flight_s(meta or {}))  # fmt: skip
 
 
 def trial_keys(seed: int, trials: int) -> jax.Array:

@@ -55,6 +55,7 @@ EVAL_FLAGS = {
     "episode_seconds": "--episode-seconds",
     "knee_pressure": "--knee-pressure",
     "knee_extend_rad_s": "--knee-extend-rad-s",
+    "max_flight_s": "--max-flight-s",
 }
 # Evaluation settings added after runs were checkpointed, with the value those runs had: a
 # checkpoint without the key resumes as if it held this value.
@@ -62,6 +63,7 @@ LATER_EVAL_DEFAULTS = {
     "eval.early_exit": True,
     "eval.knee_pressure": "always",
     "eval.knee_extend_rad_s": 10.0,
+    "eval.max_flight_s": float("inf"),
 }
 
 
@@ -174,6 +176,13 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="biped: top knee extension speed in rad/s per unit activation, (0, 10] (default 10; "
         "controller.Wiring)",
+    )
+    a(
+        "--max-flight-s",
+        type=_float_in(0.0, math.inf, lo_open=True),
+        default=None,
+        help="biped: a walk ends as a fall when both feet stay in the air longer than this (s; "
+        "default: no limit)",
     )
     a("--genes", type=_positive_int, default=20, help="sphere: number of genes (default 20)")
     a(
@@ -376,7 +385,8 @@ def _problem(args, mesh=None):
             raise UsageError("argument --init: only applies to --problem biped")
         for flag, v in (("--trials", args.trials), ("--episode-seconds", args.episode_seconds),
                         ("--knee-pressure", args.knee_pressure),
-                        ("--knee-extend-rad-s", args.knee_extend_rad_s)):  # fmt: skip
+                        ("--knee-extend-rad-s", args.knee_extend_rad_s),
+                        ("--max-flight-s", args.max_flight_s)):  # fmt: skip
             if v is not None:
                 raise UsageError(f"argument {flag}: only applies to --problem biped")
         meta["genes"] = args.genes
@@ -387,6 +397,7 @@ def _problem(args, mesh=None):
             episode_seconds=args.episode_seconds,
             knee_pressure=args.knee_pressure,
             knee_extend_rad_s=args.knee_extend_rad_s,
+            max_flight_s=args.max_flight_s,
         )
         fitness_fn = problems.biped(eval_cfg, mesh=mesh)
         num_genes = problems.biped_num_genes()

@@ -24,6 +24,7 @@ except ImportError:  # running from a checkout without `pip install -e .`
 
 from tangojax.cli import (  # noqa: E402
     Parser,
+    add_flight_flag,
     add_wiring_flags,
     any_float,
     fail,
@@ -101,6 +102,7 @@ def main(argv=None) -> int:
         help="walks per variant and speed, each with its own key; means are printed",
     )
     add_wiring_flags(p)
+    add_flight_flag(p)
     p.add_argument("--json", action="store_true", help="last line: one JSON object")
     args = p.parse_args(argv)  # fmt: skip
 
@@ -128,7 +130,9 @@ def main(argv=None) -> int:
     from tangojax import sim
 
     n, s, k = len(rows), len(args.velocities), args.trials
-    run = sim.make_batched_rollout(sim.SimConfig(seconds=args.seconds, wiring=wiring))
+    flight = genome.max_flight_s(meta, args.max_flight_s)
+    cfg = sim.SimConfig(seconds=args.seconds, wiring=wiring, max_flight_s=flight)
+    run = sim.make_batched_rollout(cfg)
     genes = jnp.repeat(jnp.asarray(np.stack(rows)), s * k, axis=0)  # (variant, speed, trial)
     v = jnp.tile(jnp.repeat(jnp.asarray(args.velocities, jnp.float32), k), n)
     keys = jax.random.split(jax.random.PRNGKey(args.seed), n * s * k)
@@ -136,19 +140,19 @@ def main(argv=None) -> int:
     up = res.seconds_walked.reshape(n, s, k).mean(axis=2)
     steps = (res.steps_forward + res.steps_backward).reshape(n, s, k).mean(axis=2)
     fires = res.reflex_fires.sum(axis=-1).reshape(n, s, k).mean(axis=2)
-    flight = res.flight_s.reshape(n, s, k).mean(axis=2)
+    in_air = res.flight_s.reshape(n, s, k).mean(axis=2)
     print(f"wiring: knee pressure {wiring.knee_pressure}, knee extension "
-          f"{wiring.knee_extend_rad_s:g} rad/s")  # fmt: skip
+          f"{wiring.knee_extend_rad_s:g} rad/s; hop limit {flight:g} s")  # fmt: skip
     print("push m/s: " + " ".join(f"{x:+.2f}" for x in args.velocities))
     report = []
     for i, label in enumerate(["(as given)"] + args.set):
         print(f"{label}\n  up s   {' '.join(f'{x:5.2f}' for x in up[i])}\n"
               f"  steps  {' '.join(f'{x:5.1f}' for x in steps[i])}\n"
               f"  pulses {' '.join(f'{x:5.1f}' for x in fires[i])}\n"
-              f"  flight {' '.join(f'{x:5.2f}' for x in flight[i])}")  # fmt: skip
+              f"  flight {' '.join(f'{x:5.2f}' for x in in_air[i])}")  # fmt: skip
         report.append({"set": label, "seconds_up": up[i].tolist(), "steps": steps[i].tolist(),
                        "reflex_pulses": fires[i].tolist(),
-                       "flight_s": flight[i].tolist()})  # fmt: skip
+                       "flight_s": in_air[i].tolist()})  # fmt: skip
     if args.json:
         print(
             json.dumps(

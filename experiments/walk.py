@@ -12,6 +12,7 @@ import time
 
 from tangojax.cli import (
     Parser,
+    add_flight_flag,
     add_wiring_flags,
     any_float,
     fail,
@@ -56,13 +57,15 @@ def parse(argv):
         "(the default before 2026-12-14, which evolution exploited; results/EVOLUTION.md)",
     )
     add_wiring_flags(p)
+    add_flight_flag(p)
     p.add_argument("--json", action="store_true", help="last line: one JSON object")
     return p.parse_args(argv)  # fmt: skip
 
 
-def walk(genes, velocity, seconds, seed=0, noise=0.0, load_pct=0.0, one_sided=True, wiring=None):
-    """Run one pushed walk (`wiring`: a controller.Wiring, default the paper's); returns a dict
-    of its numbers."""
+def walk(genes, velocity, seconds, seed=0, noise=0.0, load_pct=0.0, one_sided=True, wiring=None,
+         max_flight_s=float("inf")):  # fmt: skip
+    """Run one pushed walk (`wiring`: a controller.Wiring, default the paper's; `max_flight_s`:
+    sim.SimConfig's hop limit); returns a dict of its numbers."""
     import jax
     import jax.numpy as jnp
 
@@ -71,7 +74,8 @@ def walk(genes, velocity, seconds, seed=0, noise=0.0, load_pct=0.0, one_sided=Tr
     wiring = controller.PAPER if wiring is None else wiring
     params = body.from_genes(jnp.asarray(genes[: body.NUM_GENES]))
     load_kg = float(params.total_mass_kg()) * load_pct / 100.0
-    cfg = sim.SimConfig(seconds=seconds, push_one_sided=one_sided, wiring=wiring)
+    cfg = sim.SimConfig(seconds=seconds, push_one_sided=one_sided, wiring=wiring,
+                        max_flight_s=max_flight_s)  # fmt: skip
     sc = sim.scenario(genes, jax.random.PRNGKey(seed), velocity, noise, noise, load_kg, seconds)
     run = jax.jit(lambda s: sim.rollout(body.base_model(), s, cfg)[0])
     r = jax.device_get(run(sc))
@@ -99,6 +103,7 @@ def walk(genes, velocity, seconds, seed=0, noise=0.0, load_pct=0.0, one_sided=Tr
         "fitness_terms": dict(zip("tpzxf", map(float, fitness.fitness_terms(r)), strict=True)),
         "reflex_fires": [int(v) for v in r.reflex_fires],  # left, right network
         "flight_s": float(r.flight_s),  # both feet in the air: a hop, not a walk
+        "max_flight_s": max_flight_s,
         "wiring": {
             "knee_pressure": wiring.knee_pressure,
             "knee_extend_rad_s": wiring.knee_extend_rad_s,
@@ -121,8 +126,9 @@ def main(argv=None):
         fail("walk.py", f"--genome: its recorded wiring is invalid: {exc}")
     t0 = time.time()
     one_sided = args.push == "one-sided"
+    flight = genome.max_flight_s(meta, args.max_flight_s)
     out = walk(genes, args.velocity, args.seconds, args.seed, args.noise, args.load, one_sided,
-               wiring)  # fmt: skip
+               wiring, flight)  # fmt: skip
     wall = time.time() - t0
     state = "FELL" if out["fell"] else "stayed up"
     src = meta.get("source", "file")
@@ -130,7 +136,7 @@ def main(argv=None):
         f"genome {args.genome} ({src}), pushed at {args.velocity:+.2f} m/s "
         f"for {args.seconds:g} s ({args.push} push), noise {100 * args.noise:g} %, "
         f"load {args.load:g} %, knee pressure {wiring.knee_pressure}, knee extension "
-        f"{wiring.knee_extend_rad_s:g} rad/s"
+        f"{wiring.knee_extend_rad_s:g} rad/s, hop limit {flight:g} s"
     )
     print(
         f"  {state} after {out['seconds_walked']:.2f} s; walked {out['distance_m']:+.2f} m at "

@@ -18,7 +18,13 @@ try:
 except ImportError:  # running from a checkout without `pip install -e .`
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from tangojax.cli import Parser, add_wiring_flags, fail, positive_float  # noqa: E402
+from tangojax.cli import (  # noqa: E402
+    Parser,
+    add_flight_flag,
+    add_wiring_flags,
+    fail,
+    positive_float,
+)
 
 PROG = "walk_trace.py"
 HEADER = ("   t      x  pitch  hipL  knL  hipR  knR |  F_L  F_R | winL winR |"
@@ -35,6 +41,7 @@ def main(argv=None) -> int:
     p.add_argument("--push", choices=("one-sided", "two-sided"), default="one-sided",
                    help="push law (walk.py --push)")  # fmt: skip
     add_wiring_flags(p)
+    add_flight_flag(p)
     args = p.parse_args(argv)
     import jax
     import numpy as np
@@ -49,7 +56,8 @@ def main(argv=None) -> int:
     except ValueError as e:
         fail(PROG, f"argument --genome: {e}")
     cfg = sim.SimConfig(seconds=args.seconds, record_every=1,
-                        push_one_sided=args.push == "one-sided", wiring=wiring)  # fmt: skip
+                        push_one_sided=args.push == "one-sided", wiring=wiring,
+                        max_flight_s=genome.max_flight_s(meta, args.max_flight_s))  # fmt: skip
     sc = sim.scenario(genes, jax.random.PRNGKey(args.seed), args.velocity)
     res, tr = jax.device_get(jax.jit(lambda s: sim.rollout(body.base_model(), s, cfg))(sc))
     q, y, ff = tr.qpos, tr.neurons, tr.foot_force_n

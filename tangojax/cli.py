@@ -57,6 +57,13 @@ def add_wiring_flags(p: argparse.ArgumentParser) -> None:
                    "(default: as the genome file records, else 10)")  # fmt: skip
 
 
+def add_flight_flag(p: argparse.ArgumentParser) -> None:
+    """--max-flight-s: override the hop limit that a genome file records (sim.SimConfig)."""
+    p.add_argument("--max-flight-s", type=positive_float, default=None,
+                   help="a walk ends as a fall when both feet stay in the air longer than this "
+                   "(s; default: as the genome file records, else no limit)")  # fmt: skip
+
+
 def git_commit(path) -> str | None:
     """HEAD of the git checkout holding `path` (+ '+dirty' if tracked files changed), or None."""
     import subprocess

@@ -34,13 +34,14 @@ class EvalConfig:
     early_exit: bool = True  # stop a batch once all its walks fell (sim.SimConfig.early_exit)
     knee_pressure: str = "always"  # controller.Wiring.knee_pressure
     knee_extend_rad_s: float = 10.0  # controller.Wiring.knee_extend_rad_s
+    max_flight_s: float = float("inf")  # sim.SimConfig.max_flight_s: a longer hop is a fall
 
     def wiring(self) -> controller.Wiring:
         return controller.Wiring(self.knee_pressure, self.knee_extend_rad_s)
 
     def sim_config(self) -> sim.SimConfig:
         return sim.SimConfig(seconds=self.episode_seconds, early_exit=self.early_exit,
-                             wiring=self.wiring())  # fmt: skip
+                             wiring=self.wiring(), max_flight_s=self.max_flight_s)  # fmt: skip
 
     def validate(self) -> None:
         """Raise ValueError naming the offending field."""
@@ -55,6 +56,8 @@ class EvalConfig:
         if self.internal_noise < 0 or self.external_noise < 0:
             raise ValueError("noise levels must be ≥ 0")
         self.wiring().validate()
+        if not self.max_flight_s > 0:
+            raise ValueError(f"max_flight_s must be > 0, got {self.max_flight_s}")
 
 
 def fitness_from_result(r: sim.Result, units: str = "body") -> jax.Array:

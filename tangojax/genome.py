@@ -67,3 +67,10 @@ def wiring(meta: dict, **overrides) -> controller.Wiring:
     w = controller.Wiring(str(kw["knee_pressure"]), float(kw["knee_extend_rad_s"]))
     w.validate()
     return w
+
+
+def max_flight_s(meta: dict, override: float | None = None) -> float:
+    """The flight limit (s) a genome was evolved with (`eval_max_flight_s`; inf = none)."""
+    if override is not None:
+        return float(override)
+    return float(meta.get("eval_max_flight_s", float("inf")))

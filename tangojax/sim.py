@@ -42,6 +42,9 @@ class SimConfig:
     push_one_sided: bool = True
     fall_height_fraction: float = 0.6  # fallen when the hip is below this × standing height
     fall_pitch_rad: float = 1.0  # … or the torso pitches further than this
+    # … or both feet stay in the air longer than this (s): walking keeps a foot on the ground, so
+    # a hop ends the walk like a fall (inf = off, the default). EVOLUTION.md: evolution hopped.
+    max_flight_s: float = float("inf")
     record_every: int = 0  # >0: also return a trace sampled every this many steps
     noise: bool = True  # False compiles the noise terms out (e = 0 must give the same walk)
     # Stop simulating once the walk has fallen (a `lax.while_loop`; under vmap it runs until the
@@ -150,6 +153,7 @@ class _Carry:
     x_start: jax.Array  # hip x at t = 0 (m)
     x_last: jax.Array  # hip x at the last walked step (m)
     fires: jax.Array  # (2,) reflex pulses so far (a pulse resets its leg's recharge counter)
+    flight_run_s: jax.Array  # how long both feet have been in the air without a break (s)
 
 
 def push_bounds(target_velocity_m_s, one_sided: bool):
@@ -188,7 +192,7 @@ def rollout(base_model: mjx.Model, sc: Scenario, cfg: SimConfig):
     feet0 = FootState(jnp.zeros(2, bool), jnp.zeros(2), jnp.zeros(2))
     carry0 = _Carry(d0, body.read_sensors(m, d0), controller.init_state(k_ctrl), zero,
                     jnp.bool_(True), jnp.bool_(False), zero, jnp.zeros(7), feet0,
-                    d0.qpos[0], d0.qpos[0], jnp.zeros(2))  # fmt: skip
+                    d0.qpos[0], d0.qpos[0], jnp.zeros(2), zero)  # fmt: skip
 
     def step(c: _Carry, i):
         d = c.data
@@ -230,6 +234,9 @@ def rollout(base_model: mjx.Model, sc: Scenario, cfg: SimConfig):
         ff = s_new.foot_force_n
         foot_x = d_new.xipos[jnp.array([body.FOOT_L, body.FOOT_R]), 0]
         feet = detect_steps(c.feet, ff, foot_x, weight_n, count)
+        flight_run = jnp.where(jnp.all(feet.in_air), c.flight_run_s + dt, 0.0)
+        if cfg.max_flight_s != float("inf"):
+            alive = alive & (flight_run <= cfg.max_flight_s)
 
         row = jnp.stack([jnp.abs(tau).sum(), jnp.abs(d_new.qacc[1]), jnp.abs(d_new.qpos[2]),
                          jnp.abs(push), jnp.abs(tau * omega).sum(), 1.0,
@@ -240,7 +247,8 @@ def rollout(base_model: mjx.Model, sc: Scenario, cfg: SimConfig):
         x_last = jnp.where(count > 0, d_new.qpos[0], c.x_last)
         fired = (ctrl_state.charge_s == 0.0) & (c.ctrl_state.charge_s > 0.0)
         new = _Carry(d_new, s_new, ctrl_state, integral, alive, diverged, c.t_walked + count * dt,
-                     sums, feet, c.x_start, x_last, c.fires + count * fired)  # fmt: skip
+                     sums, feet, c.x_start, x_last, c.fires + count * fired,
+                     flight_run)  # fmt: skip
         rec = Trace(time_s=(i + 1) * dt, qpos=d_new.qpos, foot_force_n=ff,
                     torso_vel_m_s=d_new.qvel[0], push_force_n=push,
                     torque_nm=tau, alive=alive, neurons=ctrl_state.y)  # fmt: skip
