@@ -230,6 +230,9 @@ def test_wiring_is_read_from_genome_metadata_and_validated():
     assert genome.wiring(meta, knee_pressure="always", knee_extend_rad_s=None) == controller.Wiring(
         "always", 1.0
     )
+    assert genome.max_flight_s({}) == float("inf")
+    assert genome.max_flight_s({"eval_max_flight_s": 0.05}) == 0.05
+    assert genome.max_flight_s({"eval_max_flight_s": 0.05}, override=0.2) == 0.2
     for bad in ({"eval_knee_pressure": "swing"}, {"eval_knee_extend_rad_s": 0.0}):
         with pytest.raises(ValueError, match="knee_"):
             genome.wiring(bad)

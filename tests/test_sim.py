@@ -165,3 +165,22 @@ def test_early_exit_gives_the_lock_step_result(base_model):
     assert float(a.seconds_walked[2]) == pytest.approx(0.4)
     for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b), strict=True):
         np.testing.assert_allclose(np.asarray(x), np.asarray(y), rtol=1e-5, atol=1e-6)
+
+
+def test_hop_limit_ends_a_walk_with_both_feet_in_the_air(base_model):
+    """SimConfig.max_flight_s: with contacts off the feet never touch, so the walk ends (as a
+    fall) the first step both feet have been up longer than the limit; without it, it goes on."""
+    m = base_model
+    floating = m.replace(
+        opt=m.opt.replace(
+            disableflags=m.opt.disableflags | mjx.DisableBit.CONTACT | mjx.DisableBit.GRAVITY
+        )
+    )
+    sc = sim.scenario(genome.handset(), jax.random.PRNGKey(7), 0.0)
+    cfg = sim.SimConfig(seconds=0.3, max_flight_s=0.05)
+    res, _ = jax.jit(lambda s: sim.rollout(floating, s, cfg))(sc)
+    # in the air from the first step (the first 0.005 s count as walked before the foot test)
+    assert bool(res.fell) and float(res.seconds_walked) == pytest.approx(0.05, abs=0.011)
+    assert float(res.flight_s) == pytest.approx(float(res.seconds_walked), abs=0.011)
+    free, _ = jax.jit(lambda s: sim.rollout(floating, s, sim.SimConfig(seconds=0.3)))(sc)
+    assert not bool(free.fell) and float(free.flight_s) == pytest.approx(0.3, abs=0.011)

@@ -143,6 +143,8 @@ def tango():
         (["--knee-pressure", "swing"], "--knee-pressure"),
         (["--knee-extend-rad-s", "0"], "--knee-extend-rad-s"),
         (["--knee-extend-rad-s", "11"], "--knee-extend-rad-s"),
+        (["--max-flight-s", "0"], "--max-flight-s"),
+        (["--max-flight-s", "0.05"], "--max-flight-s"),  # sphere has no walks
         (["--strategy", "NoSuchES"], "--strategy"),
         (["--strategy", "OpenES", "--pop", "7"], "--pop"),
         (["--resume"], "--resume"),  # nothing to resume
