@@ -160,7 +160,8 @@ def test_early_exit_gives_the_lock_step_result(base_model):
     a, b = out[True], out[False]
     assert bool(a.fell[0]) and float(a.seconds_walked[0]) < 1.5  # the early exit did happen
     assert float(a.seconds_walked[1]) == pytest.approx(1.5) and not bool(a.fell[1])
-    assert float(a.flight_s[1]) == 0.0  # standing: never both feet in the air
+    # standing: both feet are up only in the first step, before they touch down (t = 0 has a gap)
+    assert 0.0 <= float(a.flight_s[1]) <= 0.0051
     assert np.all((a.flight_s >= 0) & (a.flight_s <= a.seconds_walked + 1e-6))
     assert float(a.seconds_walked[2]) == pytest.approx(0.4)
     for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b), strict=True):
