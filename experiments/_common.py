@@ -133,8 +133,7 @@ def sim_config(seconds: float, meta: dict | None = None) -> sim.SimConfig:
     and the controller wiring and hop limit recorded in the genome's metadata `meta`."""
     n = max(1, round(seconds / TRACE_DT_S))
     return sim.SimConfig(seconds=n * TRACE_DT_S, record_every=RECORD_EVERY, noise=True,
-                         wiring=genome.wiring(meta or {}),
-                         max_flight_s=genome.max_flight_s(meta or {}))  # fmt: skip
+                         **genome.walk_settings(meta or {}))  # fmt: skip
 
 
 def trial_keys(seed: int, trials: int) -> jax.Array:

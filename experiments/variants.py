@@ -12,6 +12,7 @@ pulses and seconds with both feet in the air (hops) per push speed, means over -
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import re
 import sys
@@ -24,13 +25,13 @@ except ImportError:  # running from a checkout without `pip install -e .`
 
 from tangojax.cli import (  # noqa: E402
     Parser,
-    add_flight_flag,
-    add_wiring_flags,
+    add_walk_flags,
     any_float,
     fail,
     nonneg_int,
     positive_float,
     positive_int,
+    walk_flags,
 )
 
 PROG = "variants.py"
@@ -101,8 +102,7 @@ def main(argv=None) -> int:
         default=1,
         help="walks per variant and speed, each with its own key; means are printed",
     )
-    add_wiring_flags(p)
-    add_flight_flag(p)
+    add_walk_flags(p)
     p.add_argument("--json", action="store_true", help="last line: one JSON object")
     args = p.parse_args(argv)  # fmt: skip
 
@@ -112,8 +112,7 @@ def main(argv=None) -> int:
 
     try:
         g0, meta = genome.load(args.genome)
-        wiring = genome.wiring(meta, knee_pressure=args.knee_pressure,
-                               knee_extend_rad_s=args.knee_extend_rad_s)  # fmt: skip
+        settings = genome.walk_settings(meta, **walk_flags(args))
     except ValueError as e:
         fail(PROG, f"argument --genome: {e}")
     slots = gene_slots()
@@ -130,9 +129,7 @@ def main(argv=None) -> int:
     from tangojax import sim
 
     n, s, k = len(rows), len(args.velocities), args.trials
-    flight = genome.max_flight_s(meta, args.max_flight_s)
-    cfg = sim.SimConfig(seconds=args.seconds, wiring=wiring, max_flight_s=flight)
-    run = sim.make_batched_rollout(cfg)
+    run = sim.make_batched_rollout(sim.SimConfig(seconds=args.seconds, **settings))
     genes = jnp.repeat(jnp.asarray(np.stack(rows)), s * k, axis=0)  # (variant, speed, trial)
     v = jnp.tile(jnp.repeat(jnp.asarray(args.velocities, jnp.float32), k), n)
     keys = jax.random.split(jax.random.PRNGKey(args.seed), n * s * k)
@@ -141,8 +138,7 @@ def main(argv=None) -> int:
     steps = (res.steps_forward + res.steps_backward).reshape(n, s, k).mean(axis=2)
     fires = res.reflex_fires.sum(axis=-1).reshape(n, s, k).mean(axis=2)
     in_air = res.flight_s.reshape(n, s, k).mean(axis=2)
-    print(f"wiring: knee pressure {wiring.knee_pressure}, knee extension "
-          f"{wiring.knee_extend_rad_s:g} rad/s; hop limit {flight:g} s")  # fmt: skip
+    print(genome.describe(settings))
     print("push m/s: " + " ".join(f"{x:+.2f}" for x in args.velocities))
     report = []
     for i, label in enumerate(["(as given)"] + args.set):
@@ -161,6 +157,8 @@ def main(argv=None) -> int:
                     "velocities": args.velocities,
                     "seconds": args.seconds,
                     "seed": args.seed,
+                    **dataclasses.asdict(settings["wiring"]),
+                    "max_flight_s": settings["max_flight_s"],
                     "variants": report,
                 }
             )

@@ -6,19 +6,20 @@ python experiments/walk.py --genome handset --velocity -0.1 --seconds 5 --json
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import sys
 import time
 
 from tangojax.cli import (
     Parser,
-    add_flight_flag,
-    add_wiring_flags,
+    add_walk_flags,
     any_float,
     fail,
     nonneg_float,
     nonneg_int,
     positive_float,
+    walk_flags,
 )
 
 
@@ -56,26 +57,23 @@ def parse(argv):
         help="one-sided (default): the push never pulls; two-sided: the I-P force may also brake "
         "(the default before 2026-12-14, which evolution exploited; results/EVOLUTION.md)",
     )
-    add_wiring_flags(p)
-    add_flight_flag(p)
+    add_walk_flags(p)
     p.add_argument("--json", action="store_true", help="last line: one JSON object")
     return p.parse_args(argv)  # fmt: skip
 
 
-def walk(genes, velocity, seconds, seed=0, noise=0.0, load_pct=0.0, one_sided=True, wiring=None,
-         max_flight_s=float("inf")):  # fmt: skip
-    """Run one pushed walk (`wiring`: a controller.Wiring, default the paper's; `max_flight_s`:
-    sim.SimConfig's hop limit); returns a dict of its numbers."""
+def walk(genes, velocity, seconds, seed=0, noise=0.0, load_pct=0.0, one_sided=True, settings=None):
+    """Run one pushed walk (`settings`: `genome.walk_settings(...)`, default the paper's wiring
+    and no hop limit); returns a dict of its numbers."""
     import jax
     import jax.numpy as jnp
 
-    from tangojax import body, controller, fitness, sim
+    from tangojax import body, fitness, genome, sim
 
-    wiring = controller.PAPER if wiring is None else wiring
+    settings = genome.walk_settings({}) if settings is None else settings
     params = body.from_genes(jnp.asarray(genes[: body.NUM_GENES]))
     load_kg = float(params.total_mass_kg()) * load_pct / 100.0
-    cfg = sim.SimConfig(seconds=seconds, push_one_sided=one_sided, wiring=wiring,
-                        max_flight_s=max_flight_s)  # fmt: skip
+    cfg = sim.SimConfig(seconds=seconds, push_one_sided=one_sided, **settings)
     sc = sim.scenario(genes, jax.random.PRNGKey(seed), velocity, noise, noise, load_kg, seconds)
     run = jax.jit(lambda s: sim.rollout(body.base_model(), s, cfg)[0])
     r = jax.device_get(run(sc))
@@ -103,11 +101,8 @@ def walk(genes, velocity, seconds, seed=0, noise=0.0, load_pct=0.0, one_sided=Tr
         "fitness_terms": dict(zip("tpzxf", map(float, fitness.fitness_terms(r)), strict=True)),
         "reflex_fires": [int(v) for v in r.reflex_fires],  # left, right network
         "flight_s": float(r.flight_s),  # both feet in the air: a hop, not a walk
-        "max_flight_s": max_flight_s,
-        "wiring": {
-            "knee_pressure": wiring.knee_pressure,
-            "knee_extend_rad_s": wiring.knee_extend_rad_s,
-        },
+        "max_flight_s": settings["max_flight_s"],
+        "wiring": dataclasses.asdict(settings["wiring"]),
     }
 
 
@@ -120,23 +115,20 @@ def main(argv=None):
     except ValueError as exc:
         fail("walk.py", f"--genome: {exc}")
     try:
-        wiring = genome.wiring(meta, knee_pressure=args.knee_pressure,
-                               knee_extend_rad_s=args.knee_extend_rad_s)  # fmt: skip
+        settings = genome.walk_settings(meta, **walk_flags(args))
     except ValueError as exc:
-        fail("walk.py", f"--genome: its recorded wiring is invalid: {exc}")
+        fail("walk.py", f"--genome: its recorded walk settings are invalid: {exc}")
     t0 = time.time()
     one_sided = args.push == "one-sided"
-    flight = genome.max_flight_s(meta, args.max_flight_s)
     out = walk(genes, args.velocity, args.seconds, args.seed, args.noise, args.load, one_sided,
-               wiring, flight)  # fmt: skip
+               settings)  # fmt: skip
     wall = time.time() - t0
     state = "FELL" if out["fell"] else "stayed up"
     src = meta.get("source", "file")
     print(
         f"genome {args.genome} ({src}), pushed at {args.velocity:+.2f} m/s "
         f"for {args.seconds:g} s ({args.push} push), noise {100 * args.noise:g} %, "
-        f"load {args.load:g} %, knee pressure {wiring.knee_pressure}, knee extension "
-        f"{wiring.knee_extend_rad_s:g} rad/s, hop limit {flight:g} s"
+        f"load {args.load:g} %, {genome.describe(settings)}"
     )
     print(
         f"  {state} after {out['seconds_walked']:.2f} s; walked {out['distance_m']:+.2f} m at "

@@ -20,10 +20,10 @@ except ImportError:  # running from a checkout without `pip install -e .`
 
 from tangojax.cli import (  # noqa: E402
     Parser,
-    add_flight_flag,
-    add_wiring_flags,
+    add_walk_flags,
     fail,
     positive_float,
+    walk_flags,
 )
 
 PROG = "walk_trace.py"
@@ -40,8 +40,7 @@ def main(argv=None) -> int:
     p.add_argument("--seed", type=int, default=11, help="PRNG seed (11)")
     p.add_argument("--push", choices=("one-sided", "two-sided"), default="one-sided",
                    help="push law (walk.py --push)")  # fmt: skip
-    add_wiring_flags(p)
-    add_flight_flag(p)
+    add_walk_flags(p)
     args = p.parse_args(argv)
     import jax
     import numpy as np
@@ -51,13 +50,11 @@ def main(argv=None) -> int:
 
     try:
         genes, meta = genome.load(args.genome)
-        wiring = genome.wiring(meta, knee_pressure=args.knee_pressure,
-                               knee_extend_rad_s=args.knee_extend_rad_s)  # fmt: skip
+        settings = genome.walk_settings(meta, **walk_flags(args))
     except ValueError as e:
         fail(PROG, f"argument --genome: {e}")
     cfg = sim.SimConfig(seconds=args.seconds, record_every=1,
-                        push_one_sided=args.push == "one-sided", wiring=wiring,
-                        max_flight_s=genome.max_flight_s(meta, args.max_flight_s))  # fmt: skip
+                        push_one_sided=args.push == "one-sided", **settings)  # fmt: skip
     sc = sim.scenario(genes, jax.random.PRNGKey(args.seed), args.velocity)
     res, tr = jax.device_get(jax.jit(lambda s: sim.rollout(body.base_model(), s, cfg))(sc))
     q, y, ff = tr.qpos, tr.neurons, tr.foot_force_n

@@ -42,9 +42,10 @@ positive_int = _number(int, lambda v: v > 0, "a whole number > 0")
 nonneg_int = _number(int, lambda v: v >= 0, "a whole number ≥ 0")
 
 
-def add_wiring_flags(p: argparse.ArgumentParser) -> None:
-    """--knee-pressure / --knee-extend-rad-s: override the controller wiring that a genome file
-    records (tangojax.controller.Wiring; tango.py writes it into champion.npz)."""
+def add_walk_flags(p: argparse.ArgumentParser) -> None:
+    """--knee-pressure / --knee-extend-rad-s / --max-flight-s: override the walk settings that a
+    genome file records (controller.Wiring and the hop limit; tango.py writes them into
+    champion.npz). `walk_flags(args)` collects them for `genome.walk_settings`."""
     p.add_argument(
         "--knee-pressure",
         choices=("always", "stance"),
@@ -55,13 +56,14 @@ def add_wiring_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--knee-extend-rad-s", type=_number(float, lambda v: 0 < v <= 10, "in (0, 10]"),
                    default=None, help="top knee extension speed, rad/s per unit activation "
                    "(default: as the genome file records, else 10)")  # fmt: skip
-
-
-def add_flight_flag(p: argparse.ArgumentParser) -> None:
-    """--max-flight-s: override the hop limit that a genome file records (sim.SimConfig)."""
     p.add_argument("--max-flight-s", type=positive_float, default=None,
                    help="a walk ends as a fall when both feet stay in the air longer than this "
                    "(s; default: as the genome file records, else no limit)")  # fmt: skip
+
+
+def walk_flags(args) -> dict:
+    """The `add_walk_flags` values of parsed `args` (None = as the genome file records)."""
+    return {k: getattr(args, k) for k in ("knee_pressure", "knee_extend_rad_s", "max_flight_s")}
 
 
 def git_commit(path) -> str | None:

@@ -69,8 +69,24 @@ def wiring(meta: dict, **overrides) -> controller.Wiring:
     return w
 
 
-def max_flight_s(meta: dict, override: float | None = None) -> float:
+def hop_limit_s(meta: dict, override: float | None = None) -> float:
     """The flight limit (s) a genome was evolved with (`eval_max_flight_s`; inf = none)."""
     if override is not None:
         return float(override)
     return float(meta.get("eval_max_flight_s", float("inf")))
+
+
+def walk_settings(meta: dict, knee_pressure=None, knee_extend_rad_s=None, max_flight_s=None):
+    """`sim.SimConfig` keyword arguments (wiring, max_flight_s) a genome was evolved with, from
+    its metadata; a non-None argument overrides the recorded value. ValueError if invalid."""
+    return {
+        "wiring": wiring(meta, knee_pressure=knee_pressure, knee_extend_rad_s=knee_extend_rad_s),
+        "max_flight_s": hop_limit_s(meta, max_flight_s),
+    }
+
+
+def describe(settings: dict) -> str:
+    """One line for `walk_settings(...)`: knee wiring and hop limit."""
+    w = settings["wiring"]
+    return (f"knee pressure {w.knee_pressure}, knee extension {w.knee_extend_rad_s:g} rad/s, "
+            f"hop limit {settings['max_flight_s']:g} s")  # fmt: skip

@@ -230,9 +230,11 @@ def test_wiring_is_read_from_genome_metadata_and_validated():
     assert genome.wiring(meta, knee_pressure="always", knee_extend_rad_s=None) == controller.Wiring(
         "always", 1.0
     )
-    assert genome.max_flight_s({}) == float("inf")
-    assert genome.max_flight_s({"eval_max_flight_s": 0.05}) == 0.05
-    assert genome.max_flight_s({"eval_max_flight_s": 0.05}, override=0.2) == 0.2
+    assert genome.hop_limit_s({}) == float("inf")
+    assert genome.hop_limit_s({"eval_max_flight_s": 0.05}) == 0.05
+    assert genome.hop_limit_s({"eval_max_flight_s": 0.05}, override=0.2) == 0.2
+    settings = genome.walk_settings(meta, knee_pressure=None, max_flight_s=0.1)
+    assert settings == {"wiring": controller.Wiring("stance", 1.0), "max_flight_s": 0.1}
     for bad in ({"eval_knee_pressure": "swing"}, {"eval_knee_extend_rad_s": 0.0}):
         with pytest.raises(ValueError, match="knee_"):
             genome.wiring(bad)
