@@ -32,8 +32,9 @@ class EvalConfig:
     internal_noise: float = 0.0  # e of equation (3) during evolution (fraction)
     external_noise: float = 0.0  # e of equation (4) during evolution (fraction)
     early_exit: bool = True  # stop a batch once all its walks fell (sim.SimConfig.early_exit)
-    knee_pressure: str = "always"  # controller.Wiring.knee_pressure
-    knee_extend_rad_s: float = 10.0  # controller.Wiring.knee_extend_rad_s
+    # controller.Wiring, flat so that flags and champion.npz metadata stay scalars
+    knee_pressure: str = controller.PAPER.knee_pressure
+    knee_extend_rad_s: float = controller.PAPER.knee_extend_rad_s
     max_flight_s: float = float("inf")  # sim.SimConfig.max_flight_s: a longer hop is a fall
 
     def wiring(self) -> controller.Wiring:

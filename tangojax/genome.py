@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import tempfile
 
@@ -9,7 +10,7 @@ import numpy as np
 
 from tangojax import body, controller, sim
 
-WIRING_KEYS = ("knee_pressure", "knee_extend_rad_s")  # champion.npz: eval_<key> (tango.py)
+WIRING_KEYS = tuple(f.name for f in dataclasses.fields(controller.Wiring))  # eval_<key> in .npz
 
 
 def handset() -> np.ndarray:
@@ -64,7 +65,7 @@ def wiring(meta: dict, **overrides) -> controller.Wiring:
     base = controller.PAPER
     kw = {k: meta.get(f"eval_{k}", getattr(base, k)) for k in WIRING_KEYS}
     kw.update({k: v for k, v in overrides.items() if v is not None and k in WIRING_KEYS})
-    w = controller.Wiring(str(kw["knee_pressure"]), float(kw["knee_extend_rad_s"]))
+    w = controller.Wiring(**{k: type(getattr(base, k))(v) for k, v in kw.items()})
     w.validate()
     return w
 
