@@ -56,6 +56,7 @@ EVAL_FLAGS = {
     "knee_pressure": "--knee-pressure",
     "knee_extend_rad_s": "--knee-extend-rad-s",
     "max_flight_s": "--max-flight-s",
+    "direction_score": "--direction-score",
 }
 # Evaluation settings added after runs were checkpointed, with the value those runs had: a
 # checkpoint without the key resumes as if it held this value.
@@ -64,6 +65,7 @@ LATER_EVAL_DEFAULTS = {
     "eval.knee_pressure": "always",
     "eval.knee_extend_rad_s": 10.0,
     "eval.max_flight_s": float("inf"),
+    "eval.direction_score": "worse",
 }
 
 
@@ -184,6 +186,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="biped: a walk ends as a fall when both feet stay in the air longer than this (s; "
         "default: no limit)",
     )
+    a(
+        "--direction-score",
+        choices=("worse", "mean", "forward", "backward"),
+        default=None,
+        help="biped: how a trial's forward and backward walks combine: the worse (paper, "
+        "default), their mean, or one direction only (a curriculum stage)",
+    )
     a("--genes", type=_positive_int, default=20, help="sphere: number of genes (default 20)")
     a(
         "--strategy",
@@ -193,10 +202,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     a(
         "--init",
-        choices=("random", "handset"),
         default="random",
-        help="biped: start from random genomes (paper, default) or from the hand-set genome "
-        "mutated once with --mutation",
+        help="biped: start from random genomes ('random': paper, default), or from one genome "
+        "mutated once with --mutation: 'handset' or a genome .npz (e.g. an earlier champion)",
     )
     a(
         "--chunk",
@@ -386,7 +394,8 @@ def _problem(args, mesh=None):
         for flag, v in (("--trials", args.trials), ("--episode-seconds", args.episode_seconds),
                         ("--knee-pressure", args.knee_pressure),
                         ("--knee-extend-rad-s", args.knee_extend_rad_s),
-                        ("--max-flight-s", args.max_flight_s)):  # fmt: skip
+                        ("--max-flight-s", args.max_flight_s),
+                        ("--direction-score", args.direction_score)):  # fmt: skip
             if v is not None:
                 raise UsageError(f"argument {flag}: only applies to --problem biped")
         meta["genes"] = args.genes
@@ -398,6 +407,7 @@ def _problem(args, mesh=None):
             knee_pressure=args.knee_pressure,
             knee_extend_rad_s=args.knee_extend_rad_s,
             max_flight_s=args.max_flight_s,
+            direction_score=args.direction_score,
         )
         fitness_fn = problems.biped(eval_cfg, mesh=mesh)
         num_genes = problems.biped_num_genes()
@@ -405,6 +415,13 @@ def _problem(args, mesh=None):
         raise UsageError(f"argument --problem: {e}") from None
     except (TypeError, ValueError) as e:
         raise UsageError(f"argument --trials/--episode-seconds: {e}") from None
+    if args.init != "random":
+        from tangojax import genome
+
+        try:
+            genome.load(args.init)  # one line naming the fault: missing file, wrong length, …
+        except ValueError as e:
+            raise UsageError(f"argument --init: {e}") from None
     eval_dict = problems.eval_config_dict(eval_cfg)
     meta["num_genes"] = num_genes
     meta.update({f"eval.{k}": v for k, v in eval_dict.items()})
@@ -597,7 +614,7 @@ def _seed_genome(args):
         return None
     from tangojax import genome
 
-    return genome.handset()
+    return genome.load(args.init)[0]
 
 
 if __name__ == "__main__":

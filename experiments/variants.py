@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import re
 import sys
 from pathlib import Path
 
@@ -35,46 +34,6 @@ from tangojax.cli import (  # noqa: E402
 )
 
 PROG = "variants.py"
-_ASSIGN = re.compile(r"^\s*([a-z_]+)(?:\[(\d+)\])?\s*=\s*(\S+)\s*$")
-
-
-def gene_slots() -> dict:
-    """field name -> (first gene index in the genome, size, lo, hi, log)."""
-    from tangojax import body, controller
-
-    slots = {row[0]: (i, 1, row[1], row[2], False) for i, row in enumerate(body.GENE_TABLE)}
-    i = body.NUM_GENES
-    for name, size, lo, hi, log, _ in controller.GENE_TABLE:
-        slots[name] = (i, size, lo, hi, log)
-        i += size
-    return slots
-
-
-def apply_set(genes, text: str, slots: dict):
-    """A copy of `genes` with one --set's assignments; ValueError names what is wrong."""
-    import numpy as np
-
-    out = np.array(genes, np.float64)
-    for part in text.split(","):
-        m = _ASSIGN.match(part)
-        if not m:
-            raise ValueError(f"{part!r} is not NAME=VALUE or NAME[i]=VALUE")
-        name, idx, value = m.group(1), m.group(2), m.group(3)
-        if name not in slots:
-            raise ValueError(f"unknown gene field {name!r} (fields: {', '.join(slots)})")
-        start, size, lo, hi, log = slots[name]
-        try:
-            v = float(value)
-        except ValueError:
-            raise ValueError(f"{value!r} is not a number") from None
-        if not min(lo, hi) <= v <= max(lo, hi):
-            raise ValueError(f"{name}={v:g} is outside its range [{lo:g}, {hi:g}]")
-        if idx is not None and int(idx) >= size:
-            raise ValueError(f"{name} has {size} entries, index {idx} is out of range")
-        g = np.log(v / lo) / np.log(hi / lo) if log else (v - lo) / (hi - lo)
-        sel = slice(start, start + size) if idx is None else start + int(idx)
-        out[sel] = g
-    return out.astype(np.float32)
 
 
 def main(argv=None) -> int:
@@ -115,11 +74,10 @@ def main(argv=None) -> int:
         settings = genome.walk_settings(meta, **walk_flags(args))
     except ValueError as e:
         fail(PROG, f"argument --genome: {e}")
-    slots = gene_slots()
     rows = [np.asarray(g0, np.float32)]
     for text in args.set:
         try:
-            rows.append(apply_set(g0, text, slots))
+            rows.append(genome.apply_set(g0, text))
         except ValueError as e:
             fail(PROG, f"argument --set: {e}")
 

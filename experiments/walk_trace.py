@@ -40,6 +40,8 @@ def main(argv=None) -> int:
     p.add_argument("--seed", type=int, default=11, help="PRNG seed (11)")
     p.add_argument("--push", choices=("one-sided", "two-sided"), default="one-sided",
                    help="push law (walk.py --push)")  # fmt: skip
+    p.add_argument("--set", metavar="NAME[i]=V,...", default=None,
+                   help="change genes first, physical values (as variants.py --set)")  # fmt: skip
     add_walk_flags(p)
     args = p.parse_args(argv)
     import jax
@@ -53,6 +55,11 @@ def main(argv=None) -> int:
         settings = genome.walk_settings(meta, **walk_flags(args))
     except ValueError as e:
         fail(PROG, f"argument --genome: {e}")
+    if args.set:
+        try:
+            genes = genome.apply_set(genes, args.set)
+        except ValueError as e:
+            fail(PROG, f"argument --set: {e}")
     cfg = sim.SimConfig(seconds=args.seconds, record_every=1,
                         push_one_sided=args.push == "one-sided", **settings)  # fmt: skip
     sc = sim.scenario(genes, jax.random.PRNGKey(args.seed), args.velocity)

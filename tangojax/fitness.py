@@ -18,6 +18,7 @@ import jax.numpy as jnp
 from tangojax import controller, sim
 
 NUM_GENES = sim.NUM_GENES
+DIRECTION_SCORES = ("worse", "mean", "forward", "backward")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -36,6 +37,9 @@ class EvalConfig:
     knee_pressure: str = controller.PAPER.knee_pressure
     knee_extend_rad_s: float = controller.PAPER.knee_extend_rad_s
     max_flight_s: float = float("inf")  # sim.SimConfig.max_flight_s: a longer hop is a fall
+    # how a trial's forward and backward walks combine: "worse" (the paper's §5.1 step 4), "mean",
+    # or one direction only ("forward", "backward": a curriculum stage; both are still walked)
+    direction_score: str = "worse"
 
     def wiring(self) -> controller.Wiring:
         return controller.Wiring(self.knee_pressure, self.knee_extend_rad_s)
@@ -59,6 +63,9 @@ class EvalConfig:
         self.wiring().validate()
         if not self.max_flight_s > 0:
             raise ValueError(f"max_flight_s must be > 0, got {self.max_flight_s}")
+        if self.direction_score not in DIRECTION_SCORES:
+            raise ValueError(f"direction_score must be one of {', '.join(DIRECTION_SCORES)}, "
+                             f"got {self.direction_score!r}")  # fmt: skip
 
 
 def fitness_from_result(r: sim.Result, units: str = "body") -> jax.Array:
@@ -85,6 +92,17 @@ def fitness_terms(r: sim.Result, units: str = "body"):
     elif units != "si":
         raise ValueError(f"units must be 'body' or 'si', got {units!r}")
     return r.seconds_walked, p, z, r.mean_abs_pitch_rad, f
+
+
+def combine_directions(per_dir: jax.Array, how: str = "worse") -> jax.Array:
+    """(…, 2) fitness of the (forward, backward) walks -> (…,) by `how` (EvalConfig)."""
+    if how == "worse":
+        return per_dir.min(axis=-1)
+    if how == "mean":
+        return per_dir.mean(axis=-1)
+    if how in ("forward", "backward"):
+        return per_dir[..., 0 if how == "forward" else 1]
+    raise ValueError(f"direction_score must be one of {', '.join(DIRECTION_SCORES)}, got {how!r}")
 
 
 def trial_scenarios(key: jax.Array, genomes: jax.Array, cfg: EvalConfig) -> sim.Scenario:
@@ -137,7 +155,7 @@ def make_evaluate(cfg: EvalConfig, base_model=None, mesh=None):
         axes = (genomes.shape[0], cfg.trials, 2)  # (individual, trial, direction, …)
         res = jax.tree.map(lambda a: a.reshape(axes + a.shape[1:]), res)
         per_dir = fitness_from_result(res, cfg.fitness_units)
-        fit = per_dir.min(axis=2).mean(axis=1)  # worse direction, averaged over trials
+        fit = combine_directions(per_dir, cfg.direction_score).mean(axis=1)  # over trials
         return fit, res
 
     return evaluate

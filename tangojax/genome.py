@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import re
 import tempfile
 
 import numpy as np
 
 from tangojax import body, controller, sim
 
+_ASSIGN = re.compile(r"^\s*([a-z_]+)(?:\[(\d+)\])?\s*=\s*(\S+)\s*$")
 WIRING_KEYS = tuple(f.name for f in dataclasses.fields(controller.Wiring))  # eval_<key> in .npz
 
 
@@ -91,3 +93,40 @@ def describe(settings: dict) -> str:
     w = settings["wiring"]
     return (f"knee pressure {w.knee_pressure}, knee extension {w.knee_extend_rad_s:g} rad/s, "
             f"hop limit {settings['max_flight_s']:g} s")  # fmt: skip
+
+
+def gene_slots() -> dict:
+    """field name -> (first gene index in the genome, size, lo, hi, log)."""
+    slots = {row[0]: (i, 1, row[1], row[2], False) for i, row in enumerate(body.GENE_TABLE)}
+    i = body.NUM_GENES
+    for name, size, lo, hi, log, _ in controller.GENE_TABLE:
+        slots[name] = (i, size, lo, hi, log)
+        i += size
+    return slots
+
+
+def apply_set(genes, text: str) -> np.ndarray:
+    """A copy of `genes` with physical values assigned, e.g. "w_knee[1]=-1, tau=2" (units of the
+    GENE_TABLEs; an index picks one entry, none the whole field); ValueError names the fault."""
+    slots = gene_slots()
+    out = np.array(genes, np.float64)
+    for part in text.split(","):
+        m = _ASSIGN.match(part)
+        if not m:
+            raise ValueError(f"{part!r} is not NAME=VALUE or NAME[i]=VALUE")
+        name, idx, value = m.group(1), m.group(2), m.group(3)
+        if name not in slots:
+            raise ValueError(f"unknown gene field {name!r} (fields: {', '.join(slots)})")
+        start, size, lo, hi, log = slots[name]
+        try:
+            v = float(value)
+        except ValueError:
+            raise ValueError(f"{value!r} is not a number") from None
+        if not min(lo, hi) <= v <= max(lo, hi):
+            raise ValueError(f"{name}={v:g} is outside its range [{lo:g}, {hi:g}]")
+        if idx is not None and int(idx) >= size:
+            raise ValueError(f"{name} has {size} entries, index {idx} is out of range")
+        g = np.log(v / lo) / np.log(hi / lo) if log else (v - lo) / (hi - lo)
+        sel = slice(start, start + size) if idx is None else start + int(idx)
+        out[sel] = g
+    return out.astype(np.float32)

@@ -75,6 +75,15 @@ def test_evaluation_compiles_once(evaluate):
     assert evaluate._cache_size() == n == 1
 
 
+def test_forward_and_backward_combine_as_configured():
+    per_dir = jnp.array([[[1.0, 3.0], [4.0, 2.0]]])  # (individual, trial, fwd/bwd)
+    for how, want in (("worse", 1.5), ("mean", 2.5), ("forward", 2.5), ("backward", 2.5)):
+        assert float(fitness.combine_directions(per_dir, how).mean()) == want, how
+    assert fitness.combine_directions(per_dir, "backward").tolist() == [[3.0, 2.0]]
+    with pytest.raises(ValueError, match="direction_score"):
+        fitness.make_evaluate(fitness.EvalConfig(direction_score="best"))
+
+
 def test_bad_config_is_refused():
     with pytest.raises(ValueError, match="trials"):
         fitness.make_evaluate(fitness.EvalConfig(trials=0))

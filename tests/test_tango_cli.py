@@ -145,6 +145,9 @@ def tango():
         (["--knee-extend-rad-s", "11"], "--knee-extend-rad-s"),
         (["--max-flight-s", "0"], "--max-flight-s"),
         (["--max-flight-s", "0.05"], "--max-flight-s"),  # sphere has no walks
+        (["--direction-score", "mean"], "--direction-score"),
+        (["--direction-score", "best"], "--direction-score"),
+        (["--init", "handset"], "--init"),
         (["--strategy", "NoSuchES"], "--strategy"),
         (["--strategy", "OpenES", "--pop", "7"], "--pop"),
         (["--resume"], "--resume"),  # nothing to resume
@@ -243,6 +246,23 @@ def test_biped_problem_uses_tangojax_fitness_and_records_its_eval_config(
     assert tango.main([*argv, "--generations", "3", "--resume"]) != 0
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--trials" in err[0], err
+
+
+def test_biped_init_from_a_missing_genome_file_is_refused(tango, tmp_path, capsys):
+    out = tmp_path / "seeded"
+    argv = ["--problem", "biped", "--init", str(tmp_path / "nope.npz"), "--out", str(out)]
+    assert tango.main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--init" in err[0] and "no such genome file" in err[0], err
+    assert not out.exists()
+    import argparse
+
+    from tangojax import genome
+
+    genes = np.linspace(0.1, 0.9, genome.handset().size).astype(np.float32)
+    genome.save(str(tmp_path / "seed.npz"), genes)
+    seed = tango._seed_genome(argparse.Namespace(init=str(tmp_path / "seed.npz")))
+    np.testing.assert_array_equal(seed, genes)  # the file's genes seed the population
 
 
 def test_biped_without_tangojax_fitness_is_a_one_line_error(tango, tmp_path, monkeypatch, capsys):

@@ -92,9 +92,9 @@ def test_variant_genes_map_physical_values():
 
     from tangojax import body, controller, genome
 
-    g0, slots = genome.handset(), variants.gene_slots()
-    np.testing.assert_allclose(variants.apply_set(g0, "w_knee[0]=-2", slots), g0, atol=1e-6)
-    g = variants.apply_set(g0, "w_knee[0]=-1, tau=2, leg_length_m=0.25", slots)
+    g0 = genome.handset()
+    np.testing.assert_allclose(genome.apply_set(g0, "w_knee[0]=-2"), g0, atol=1e-6)
+    g = genome.apply_set(g0, "w_knee[0]=-1, tau=2, leg_length_m=0.25")
     p = controller.from_genes(g[body.NUM_GENES :])
     assert float(p.w_knee[0]) == pytest.approx(-1.0, abs=1e-5)
     assert float(p.w_knee[1]) == pytest.approx(-3.0, abs=1e-5)  # other entry untouched
@@ -103,7 +103,7 @@ def test_variant_genes_map_physical_values():
     for bad, why in (("w_knee[2]=1", "index 2"), ("w_knee=9", "outside"), ("nope=1", "unknown"),
                      ("w_knee", "NAME=VALUE")):  # fmt: skip
         with pytest.raises(ValueError, match=why):
-            variants.apply_set(g0, bad, slots)
+            genome.apply_set(g0, bad)
 
 
 def test_variants_rows_and_bad_set(capsys):
