@@ -57,6 +57,8 @@ EVAL_FLAGS = {
     "knee_extend_rad_s": "--knee-extend-rad-s",
     "max_flight_s": "--max-flight-s",
     "direction_score": "--direction-score",
+    "min_speed_m_s": "--min-speed-m-s",
+    "max_speed_m_s": "--max-speed-m-s",
 }
 # Evaluation settings added after runs were checkpointed, with the value those runs had: a
 # checkpoint without the key resumes as if it held this value.
@@ -66,7 +68,7 @@ LATER_EVAL_DEFAULTS = {
     "eval.knee_extend_rad_s": 10.0,
     "eval.max_flight_s": float("inf"),
     "eval.direction_score": "worse",
-}
+}  # min/max_speed_m_s were EvalConfig fields from the start, so every checkpoint records them
 
 
 class UsageError(Exception):
@@ -192,6 +194,18 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="biped: how a trial's forward and backward walks combine: the worse (paper, "
         "default), their mean, or one direction only (a curriculum stage)",
+    )
+    a(
+        "--min-speed-m-s",
+        type=_float_in(0.0, math.inf),
+        default=None,
+        help="biped: push targets are drawn from U[min, max] m/s (default 0.1; 0 adds standing)",
+    )
+    a(
+        "--max-speed-m-s",
+        type=_float_in(0.0, math.inf),
+        default=None,
+        help="biped: upper end of the push targets, m/s (default 0.3)",
     )
     a("--genes", type=_positive_int, default=20, help="sphere: number of genes (default 20)")
     a(
@@ -395,7 +409,9 @@ def _problem(args, mesh=None):
                         ("--knee-pressure", args.knee_pressure),
                         ("--knee-extend-rad-s", args.knee_extend_rad_s),
                         ("--max-flight-s", args.max_flight_s),
-                        ("--direction-score", args.direction_score)):  # fmt: skip
+                        ("--direction-score", args.direction_score),
+                        ("--min-speed-m-s", args.min_speed_m_s),
+                        ("--max-speed-m-s", args.max_speed_m_s)):  # fmt: skip
             if v is not None:
                 raise UsageError(f"argument {flag}: only applies to --problem biped")
         meta["genes"] = args.genes
@@ -408,13 +424,17 @@ def _problem(args, mesh=None):
             knee_extend_rad_s=args.knee_extend_rad_s,
             max_flight_s=args.max_flight_s,
             direction_score=args.direction_score,
+            min_speed_m_s=args.min_speed_m_s,
+            max_speed_m_s=args.max_speed_m_s,
         )
         fitness_fn = problems.biped(eval_cfg, mesh=mesh)
         num_genes = problems.biped_num_genes()
     except ImportError as e:
         raise UsageError(f"argument --problem: {e}") from None
     except (TypeError, ValueError) as e:
-        raise UsageError(f"argument --trials/--episode-seconds: {e}") from None
+        field = next((f for f in EVAL_FLAGS if str(e).startswith(f + " ")), None)
+        flag = EVAL_FLAGS.get(field, "--trials/--episode-seconds")
+        raise UsageError(f"argument {flag}: {e}") from None
     if args.init != "random":
         from tangojax import genome
 

@@ -148,6 +148,8 @@ def tango():
         (["--direction-score", "mean"], "--direction-score"),
         (["--direction-score", "best"], "--direction-score"),
         (["--init", "handset"], "--init"),
+        (["--min-speed-m-s", "0"], "--min-speed-m-s"),
+        (["--max-speed-m-s", "-1"], "--max-speed-m-s"),
         (["--strategy", "NoSuchES"], "--strategy"),
         (["--strategy", "OpenES", "--pop", "7"], "--pop"),
         (["--resume"], "--resume"),  # nothing to resume
@@ -248,12 +250,16 @@ def test_biped_problem_uses_tangojax_fitness_and_records_its_eval_config(
     assert len(err) == 1 and "--trials" in err[0], err
 
 
-def test_biped_init_from_a_missing_genome_file_is_refused(tango, tmp_path, capsys):
+def test_biped_bad_init_file_or_speed_range_is_refused(tango, tmp_path, capsys):
     out = tmp_path / "seeded"
     argv = ["--problem", "biped", "--init", str(tmp_path / "nope.npz"), "--out", str(out)]
     assert tango.main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--init" in err[0] and "no such genome file" in err[0], err
+    speeds = ["--min-speed-m-s", "0.3", "--max-speed-m-s", "0.2"]
+    assert tango.main(["--problem", "biped", *speeds, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--min-speed-m-s" in err[0], err
     assert not out.exists()
     import argparse
 
