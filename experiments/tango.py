@@ -50,6 +50,7 @@ GA_FLAGS = {
     "es_lr": "--es-lr",
 }
 RUN_FLAGS = {"seed": "--seed", "problem": "--problem", "genes": "--genes", "num_genes": "--genes"}
+# EvalConfig field -> flag; the argparse dest of each flag is the field's name.
 EVAL_FLAGS = {
     "trials": "--trials",
     "episode_seconds": "--episode-seconds",
@@ -405,28 +406,13 @@ def _problem(args, mesh=None):
     if args.problem == "sphere":
         if args.init != "random":
             raise UsageError("argument --init: only applies to --problem biped")
-        for flag, v in (("--trials", args.trials), ("--episode-seconds", args.episode_seconds),
-                        ("--knee-pressure", args.knee_pressure),
-                        ("--knee-extend-rad-s", args.knee_extend_rad_s),
-                        ("--max-flight-s", args.max_flight_s),
-                        ("--direction-score", args.direction_score),
-                        ("--min-speed-m-s", args.min_speed_m_s),
-                        ("--max-speed-m-s", args.max_speed_m_s)):  # fmt: skip
-            if v is not None:
+        for field, flag in EVAL_FLAGS.items():  # every evaluation flag is biped-only
+            if getattr(args, field) is not None:
                 raise UsageError(f"argument {flag}: only applies to --problem biped")
         meta["genes"] = args.genes
         return problems.sphere(args.genes), args.genes, meta, None
     try:
-        eval_cfg = problems.biped_eval_config(
-            trials=args.trials,
-            episode_seconds=args.episode_seconds,
-            knee_pressure=args.knee_pressure,
-            knee_extend_rad_s=args.knee_extend_rad_s,
-            max_flight_s=args.max_flight_s,
-            direction_score=args.direction_score,
-            min_speed_m_s=args.min_speed_m_s,
-            max_speed_m_s=args.max_speed_m_s,
-        )
+        eval_cfg = problems.biped_eval_config(**{f: getattr(args, f) for f in EVAL_FLAGS})
         fitness_fn = problems.biped(eval_cfg, mesh=mesh)
         num_genes = problems.biped_num_genes()
     except ImportError as e:
