@@ -63,7 +63,9 @@ def add_walk_flags(p: argparse.ArgumentParser) -> None:
 
 def walk_flags(args) -> dict:
     """The `add_walk_flags` values of parsed `args` (None = as the genome file records)."""
-    return {k: getattr(args, k) for k in ("knee_pressure", "knee_extend_rad_s", "max_flight_s")}
+    from tangojax.genome import WALK_KEYS  # late: genome loads MJX
+
+    return {k: getattr(args, k) for k in WALK_KEYS}
 
 
 def git_commit(path) -> str | None:

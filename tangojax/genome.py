@@ -13,6 +13,7 @@ from tangojax import body, controller, sim
 
 _ASSIGN = re.compile(r"^\s*([a-z_]+)(?:\[(\d+)\])?\s*=\s*(\S+)\s*$")
 WIRING_KEYS = tuple(f.name for f in dataclasses.fields(controller.Wiring))  # eval_<key> in .npz
+WALK_KEYS = (*WIRING_KEYS, "max_flight_s")  # what `walk_settings` reads (and lets override)
 
 
 def handset() -> np.ndarray:
@@ -79,12 +80,16 @@ def hop_limit_s(meta: dict, override: float | None = None) -> float:
     return float(meta.get("eval_max_flight_s", float("inf")))
 
 
-def walk_settings(meta: dict, knee_pressure=None, knee_extend_rad_s=None, max_flight_s=None):
+def walk_settings(meta: dict, **overrides) -> dict:
     """`sim.SimConfig` keyword arguments (wiring, max_flight_s) a genome was evolved with, from
-    its metadata; a non-None argument overrides the recorded value. ValueError if invalid."""
+    its metadata; a non-None override (a `WALK_KEYS` name) replaces the recorded value.
+    ValueError if invalid."""
+    unknown = set(overrides) - set(WALK_KEYS)
+    if unknown:
+        raise ValueError(f"unknown walk setting(s) {', '.join(sorted(unknown))}")
     return {
-        "wiring": wiring(meta, knee_pressure=knee_pressure, knee_extend_rad_s=knee_extend_rad_s),
-        "max_flight_s": hop_limit_s(meta, max_flight_s),
+        "wiring": wiring(meta, **overrides),
+        "max_flight_s": hop_limit_s(meta, overrides.get("max_flight_s")),
     }
 
 
