@@ -60,6 +60,7 @@ EVAL_FLAGS = {
     "direction_score": "--direction-score",
     "min_speed_m_s": "--min-speed-m-s",
     "max_speed_m_s": "--max-speed-m-s",
+    "standing_trials": "--standing-trials",
 }
 # Evaluation settings added after runs were checkpointed, with the value those runs had: a
 # checkpoint without the key resumes as if it held this value.
@@ -69,6 +70,7 @@ LATER_EVAL_DEFAULTS = {
     "eval.knee_extend_rad_s": 10.0,
     "eval.max_flight_s": float("inf"),
     "eval.direction_score": "worse",
+    "eval.standing_trials": 0,
 }  # min/max_speed_m_s were EvalConfig fields from the start, so every checkpoint records them
 
 
@@ -207,6 +209,13 @@ def build_parser() -> argparse.ArgumentParser:
         type=_float_in(0.0, math.inf),
         default=None,
         help="biped: upper end of the push targets, m/s (default 0.3)",
+    )
+    a(
+        "--standing-trials",
+        type=_nonneg_int,
+        default=None,
+        help="biped: how many of the --trials are unpushed (0 m/s target), so that standing "
+        "counts in every evaluation (default 0, the paper)",
     )
     a("--genes", type=_positive_int, default=20, help="sphere: number of genes (default 20)")
     a(

@@ -40,6 +40,10 @@ class EvalConfig:
     # how a trial's forward and backward walks combine: "worse" (the paper's §5.1 step 4), "mean",
     # or one direction only ("forward", "backward": a curriculum stage; both are still walked)
     direction_score: str = "worse"
+    # the first `standing_trials` of the `trials` have a 0 m/s target (no push at all), so that
+    # standing still (Fig. 4's valley) counts in every evaluation, not only when U[min, max]
+    # happens to draw ≈ 0; 0 is the paper's setting
+    standing_trials: int = 0
 
     def wiring(self) -> controller.Wiring:
         return controller.Wiring(self.knee_pressure, self.knee_extend_rad_s)
@@ -54,6 +58,9 @@ class EvalConfig:
             raise ValueError(f"trials must be ≥ 1, got {self.trials}")
         if not self.episode_seconds > 0:
             raise ValueError(f"episode_seconds must be > 0, got {self.episode_seconds}")
+        if not 0 <= self.standing_trials <= self.trials:
+            raise ValueError(f"standing_trials must be in [0, trials = {self.trials}], "
+                             f"got {self.standing_trials}")  # fmt: skip
         if not 0 <= self.min_speed_m_s <= self.max_speed_m_s:
             raise ValueError("min_speed_m_s must be ≥ 0 and ≤ max_speed_m_s")
         if self.fitness_units not in ("body", "si"):
@@ -112,6 +119,7 @@ def trial_scenarios(key: jax.Array, genomes: jax.Array, cfg: EvalConfig) -> sim.
     speeds = jax.random.uniform(
         k_speed, (cfg.trials, 2), minval=cfg.min_speed_m_s, maxval=cfg.max_speed_m_s
     )
+    speeds = jnp.where(jnp.arange(cfg.trials)[:, None] < cfg.standing_trials, 0.0, speeds)
     target = speeds * jnp.array([1.0, -1.0])  # (trials, 2), signed
     keys = jax.random.split(k_run, (cfg.trials, 2))  # raw or typed keys alike
     rep = lambda a: jnp.broadcast_to(a, (n,) + a.shape).reshape((-1,) + a.shape[2:])  # noqa: E731

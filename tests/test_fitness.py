@@ -84,6 +84,19 @@ def test_forward_and_backward_combine_as_configured():
         fitness.make_evaluate(fitness.EvalConfig(direction_score="best"))
 
 
+def test_standing_trials_are_unpushed_and_the_rest_keep_their_draws():
+    genomes = population()
+    cfg = fitness.EvalConfig(trials=3, standing_trials=1)
+    v = np.asarray(fitness.trial_scenarios(jax.random.PRNGKey(4), genomes, cfg).target_velocity_m_s)
+    v0 = np.asarray(fitness.trial_scenarios(jax.random.PRNGKey(4), genomes, fitness.EvalConfig(
+        trials=3)).target_velocity_m_s)  # fmt: skip
+    v, v0 = v.reshape(3, 3, 2), v0.reshape(3, 3, 2)
+    assert np.all(v[:, 0] == 0.0) and np.all(np.abs(v[:, 1:]) >= cfg.min_speed_m_s)
+    np.testing.assert_array_equal(v[:, 1:], v0[:, 1:])
+    with pytest.raises(ValueError, match="standing_trials"):
+        fitness.make_evaluate(fitness.EvalConfig(trials=2, standing_trials=3))
+
+
 def test_bad_config_is_refused():
     with pytest.raises(ValueError, match="trials"):
         fitness.make_evaluate(fitness.EvalConfig(trials=0))

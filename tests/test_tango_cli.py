@@ -260,6 +260,10 @@ def test_biped_bad_init_file_or_speed_range_is_refused(tango, tmp_path, capsys):
     assert tango.main(["--problem", "biped", *speeds, "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--min-speed-m-s" in err[0], err
+    standing = ["--trials", "2", "--standing-trials", "3"]
+    assert tango.main(["--problem", "biped", *standing, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--standing-trials" in err[0], err
     assert not out.exists()
     import argparse
 
