@@ -4,7 +4,9 @@
         --out results/evolution_cpu.png
 
 Each run folder is what `experiments/tango.py --out` wrote. Solid: best of the generation;
-dashed: population mean; fitness is equation (2), higher is better.
+dashed: population mean; fitness is equation (2), higher is better. With `--chain` the runs are
+stages of one curriculum, each seeded from the one before (`tango.py --init`): they are drawn
+one after another on the generation axis, with a dotted line where a stage starts.
 """
 
 from __future__ import annotations
@@ -40,11 +42,23 @@ def read_metrics(folder: Path) -> list[dict]:
     return rows
 
 
+def chain_offsets(data: list[list[dict]]) -> list[int]:
+    """Generation offset of each run when the runs follow one another (`--chain`)."""
+    offsets, start = [], 0
+    for rows in data:
+        offsets.append(start - rows[0]["generation"])
+        start += rows[-1]["generation"] - rows[0]["generation"] + 1
+    return offsets
+
+
 def main(argv=None) -> int:
     p = Parser(prog=PROG, description=__doc__.split("\n\n")[0])
     p.add_argument("runs", nargs="+", type=Path, help="run folders (tango.py --out)")
     p.add_argument("--labels", nargs="+", default=None, help="one legend label per run")
     p.add_argument("--out", type=Path, required=True, help="PNG to write")
+    p.add_argument(
+        "--chain", action="store_true", help="the runs are curriculum stages: draw them end to end"
+    )
     args = p.parse_args(argv)
     if args.labels is not None and len(args.labels) != len(args.runs):
         fail(PROG, f"argument --labels: {len(args.labels)} labels for {len(args.runs)} runs")
@@ -61,16 +75,21 @@ def main(argv=None) -> int:
     import matplotlib.pyplot as plt
 
     labels = args.labels or [r.name for r in args.runs]
-    fig, ax = plt.subplots(figsize=(7, 4))
-    for rows, label in zip(data, labels, strict=True):
-        g = [r["generation"] for r in rows]
-        (line,) = ax.plot(g, [r["best_fitness"] for r in rows], label=f"{label} best")
-        ax.plot(g, [r["mean_fitness"] for r in rows], "--", color=line.get_color(),
+    offsets = chain_offsets(data) if args.chain else [0] * len(data)
+    colours = plt.get_cmap("tab10" if len(data) <= 10 else "tab20").colors
+    fig, ax = plt.subplots(figsize=(9, 4))
+    for i, (rows, label, off) in enumerate(zip(data, labels, offsets, strict=True)):
+        g = [r["generation"] + off for r in rows]
+        c = colours[i % len(colours)]
+        ax.plot(g, [r["best_fitness"] for r in rows], color=c, label=f"{label} best")
+        ax.plot(g, [r["mean_fitness"] for r in rows], "--", color=c, lw=0.8,
                 label=f"{label} mean")  # fmt: skip
-    ax.set_xlabel("generation")
+        if args.chain and i:
+            ax.axvline(g[0], color="grey", ls=":", lw=0.8)
+    ax.set_xlabel("generation (stages end to end)" if args.chain else "generation")
     ax.set_ylabel("fitness, eq. (2) (higher is better)")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     fig.tight_layout()
     fig.savefig(args.out, dpi=120)
     print(f"wrote {args.out}")

@@ -64,6 +64,9 @@ def test_plot_evolution(tmp_path, capsys):
     assert plot_evolution.main(runs + ["--labels", "a", "b", "--out", str(png)]) == 0
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert plot_evolution.read_metrics(Path(runs[0]))[-1]["best_fitness"] == 0.9
+    data = [plot_evolution.read_metrics(Path(r)) for r in runs]
+    assert plot_evolution.chain_offsets(data) == [0, 3]  # run b starts after a's gens 0-2
+    assert plot_evolution.main(runs + ["--chain", "--out", str(tmp_path / "c.png")]) == 0
     for argv, flag in (
         (runs + ["--labels", "a", "--out", str(tmp_path / "g.png")], "--labels"),
         ([str(tmp_path / "nope"), "--out", str(tmp_path / "g.png")], "runs"),
