@@ -124,8 +124,10 @@ def load_rows(d: dict) -> list[tuple]:
 
 
 def fell_note(d: dict, rows) -> str:
-    """A warning when the walks behind a ratio fell short of the distance (per-metre estimate)."""
-    short = [r for r in rows if r["mean_distance_m"] < d["distance_m"]]
+    """A warning when the walks behind a ratio fell short of the distance (per-metre estimate).
+    A walk that stayed up but ended a little short of it (its speed under the target) is not
+    normalised by load.py, so it is not a fall."""
+    short = [r for r in rows if r.get("any_normalised", r["mean_distance_m"] < d["distance_m"])]
     if not short:
         return ""
     got = ", ".join(f"{r['mean_distance_m']:.2f} m at {r['load_pct']:g} %" for r in short)
