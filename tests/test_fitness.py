@@ -86,11 +86,13 @@ def test_forward_and_backward_combine_as_configured():
 
 def test_standing_trials_are_unpushed_and_the_rest_keep_their_draws():
     genomes = population()
+
+    def targets(cfg):  # (individual, trial, direction) m/s
+        sc = fitness.trial_scenarios(jax.random.PRNGKey(4), genomes, cfg)
+        return np.asarray(sc.target_velocity_m_s).reshape(3, cfg.trials, 2)
+
     cfg = fitness.EvalConfig(trials=3, standing_trials=1)
-    v = np.asarray(fitness.trial_scenarios(jax.random.PRNGKey(4), genomes, cfg).target_velocity_m_s)
-    v0 = np.asarray(fitness.trial_scenarios(jax.random.PRNGKey(4), genomes, fitness.EvalConfig(
-        trials=3)).target_velocity_m_s)  # fmt: skip
-    v, v0 = v.reshape(3, 3, 2), v0.reshape(3, 3, 2)
+    v, v0 = targets(cfg), targets(fitness.EvalConfig(trials=3))
     assert np.all(v[:, 0] == 0.0) and np.all(np.abs(v[:, 1:]) >= cfg.min_speed_m_s)
     np.testing.assert_array_equal(v[:, 1:], v0[:, 1:])
     with pytest.raises(ValueError, match="standing_trials"):
