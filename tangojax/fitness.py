@@ -70,9 +70,7 @@ class EvalConfig:
         self.wiring().validate()
         if not self.max_flight_s > 0:
             raise ValueError(f"max_flight_s must be > 0, got {self.max_flight_s}")
-        if self.direction_score not in DIRECTION_SCORES:
-            raise ValueError(f"direction_score must be one of {', '.join(DIRECTION_SCORES)}, "
-                             f"got {self.direction_score!r}")  # fmt: skip
+        check_direction_score(self.direction_score)
 
 
 def fitness_from_result(r: sim.Result, units: str = "body") -> jax.Array:
@@ -103,13 +101,19 @@ def fitness_terms(r: sim.Result, units: str = "body"):
 
 def combine_directions(per_dir: jax.Array, how: str = "worse") -> jax.Array:
     """(…, 2) fitness of the (forward, backward) walks -> (…,) by `how` (EvalConfig)."""
+    check_direction_score(how)
     if how == "worse":
         return per_dir.min(axis=-1)
     if how == "mean":
         return per_dir.mean(axis=-1)
-    if how in ("forward", "backward"):
-        return per_dir[..., 0 if how == "forward" else 1]
-    raise ValueError(f"direction_score must be one of {', '.join(DIRECTION_SCORES)}, got {how!r}")
+    return per_dir[..., 0 if how == "forward" else 1]
+
+
+def check_direction_score(how: str) -> None:
+    """ValueError naming `direction_score` unless `how` is one of DIRECTION_SCORES."""
+    if how not in DIRECTION_SCORES:
+        raise ValueError(f"direction_score must be one of {', '.join(DIRECTION_SCORES)}, "
+                         f"got {how!r}")  # fmt: skip
 
 
 def trial_scenarios(key: jax.Array, genomes: jax.Array, cfg: EvalConfig) -> sim.Scenario:
