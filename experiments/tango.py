@@ -61,6 +61,7 @@ EVAL_FLAGS = {
     "min_speed_m_s": "--min-speed-m-s",
     "max_speed_m_s": "--max-speed-m-s",
     "standing_trials": "--standing-trials",
+    "max_load_pct": "--max-load-pct",
 }
 # Evaluation settings added after runs were checkpointed, with the value those runs had: a
 # checkpoint without the key resumes as if it held this value.
@@ -71,6 +72,7 @@ LATER_EVAL_DEFAULTS = {
     "eval.max_flight_s": float("inf"),
     "eval.direction_score": "worse",
     "eval.standing_trials": 0,
+    "eval.max_load_pct": 0.0,
 }  # min/max_speed_m_s were EvalConfig fields from the start, so every checkpoint records them
 
 
@@ -216,6 +218,13 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="biped: how many of the --trials are unpushed (0 m/s target), so that standing "
         "counts in every evaluation (default 0, the paper)",
+    )
+    a(
+        "--max-load-pct",
+        type=_float_in(0.0, math.inf),
+        default=None,
+        help="biped: each trial carries an extra torso load drawn from U[0, this] %% of the "
+        "body's mass, as Fig. 6's walks do up to 200 (default 0: unloaded, the paper)",
     )
     a("--genes", type=_positive_int, default=20, help="sphere: number of genes (default 20)")
     a(

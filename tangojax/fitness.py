@@ -15,7 +15,7 @@ import dataclasses
 import jax
 import jax.numpy as jnp
 
-from tangojax import controller, sim
+from tangojax import body, controller, shard, sim
 
 NUM_GENES = sim.NUM_GENES
 DIRECTION_SCORES = ("worse", "mean", "forward", "backward")
@@ -44,6 +44,10 @@ class EvalConfig:
     # standing still (Fig. 4's valley) counts in every evaluation, not only when U[min, max]
     # happens to draw ≈ 0; 0 is the paper's setting
     standing_trials: int = 0
+    # each trial carries an extra torso load drawn from U[0, max_load_pct] % of the body's own
+    # (unloaded) mass, the same fraction for every individual and both directions; §5.3 evolves
+    # unloaded (0, the paper) and Fig. 6 then walks with up to 200 %
+    max_load_pct: float = 0.0
 
     def wiring(self) -> controller.Wiring:
         return controller.Wiring(self.knee_pressure, self.knee_extend_rad_s)
@@ -65,6 +69,8 @@ class EvalConfig:
             raise ValueError("min_speed_m_s must be ≥ 0 and ≤ max_speed_m_s")
         if self.fitness_units not in ("body", "si"):
             raise ValueError(f"fitness_units must be 'body' or 'si', got {self.fitness_units!r}")
+        if not 0 <= self.max_load_pct < float("inf"):
+            raise ValueError(f"max_load_pct must be a finite value ≥ 0, got {self.max_load_pct}")
         if self.internal_noise < 0 or self.external_noise < 0:
             raise ValueError("noise levels must be ≥ 0")
         self.wiring().validate()
@@ -120,6 +126,7 @@ def trial_scenarios(key: jax.Array, genomes: jax.Array, cfg: EvalConfig) -> sim.
     """Flat (n · trials · 2) scenarios: index ((i · trials) + t) · 2 + direction (0 fwd, 1 bwd)."""
     n = genomes.shape[0]
     k_speed, k_run = jax.random.split(key)
+    k_load = jax.random.fold_in(k_speed, 1)  # its own stream: the speed draws stay as they were
     speeds = jax.random.uniform(
         k_speed, (cfg.trials, 2), minval=cfg.min_speed_m_s, maxval=cfg.max_speed_m_s
     )
@@ -130,13 +137,20 @@ def trial_scenarios(key: jax.Array, genomes: jax.Array, cfg: EvalConfig) -> sim.
     flat_genes = jnp.repeat(genomes.astype(jnp.float32), cfg.trials * 2, axis=0)
     m = flat_genes.shape[0]
     full = lambda v: jnp.full((m,), v, jnp.float32)  # noqa: E731
+    load_kg = full(0.0)
+    if cfg.max_load_pct > 0:  # static: the paper's unloaded evaluation draws nothing
+        load_frac = jax.random.uniform(k_load, (cfg.trials, 1), maxval=cfg.max_load_pct / 100)
+        mass_kg = jax.vmap(lambda g: body.from_genes(g[: body.NUM_GENES]).total_mass_kg())(
+            flat_genes
+        )
+        load_kg = rep(jnp.broadcast_to(load_frac, (cfg.trials, 2))) * mass_kg
     return sim.Scenario(
         genes=flat_genes,
         key=rep(keys),
         target_velocity_m_s=rep(target),
         internal_noise=full(cfg.internal_noise),
         external_noise=full(cfg.external_noise),
-        load_kg=full(0.0),
+        load_kg=load_kg,
         duration_s=full(cfg.episode_seconds),
     )
 
@@ -150,7 +164,6 @@ def make_evaluate(cfg: EvalConfig, base_model=None, mesh=None):
     """
     cfg.validate()
     scfg = cfg.sim_config()
-    from tangojax import body, shard  # late: base model built on first use
 
     m = body.base_model() if base_model is None else base_model
     sharded = shard.spans_devices(mesh)

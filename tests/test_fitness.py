@@ -5,7 +5,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from tangojax import fitness, genome, sim
+from tangojax import body, fitness, genome, sim
 
 CFG = fitness.EvalConfig(trials=2, episode_seconds=0.3)
 
@@ -97,6 +97,23 @@ def test_standing_trials_are_unpushed_and_the_rest_keep_their_draws():
     np.testing.assert_array_equal(v[:, 1:], v0[:, 1:])
     with pytest.raises(ValueError, match="standing_trials"):
         fitness.make_evaluate(fitness.EvalConfig(trials=2, standing_trials=3))
+
+
+def test_training_loads_are_a_shared_fraction_of_each_body_and_leave_speeds_alone():
+    genomes = population()
+    cfg = fitness.EvalConfig(trials=4, max_load_pct=50.0)
+    sc = fitness.trial_scenarios(jax.random.PRNGKey(4), genomes, cfg)
+    sc0 = fitness.trial_scenarios(jax.random.PRNGKey(4), genomes, fitness.EvalConfig(trials=4))
+    np.testing.assert_array_equal(sc.target_velocity_m_s, sc0.target_velocity_m_s)
+    assert np.all(np.asarray(sc0.load_kg) == 0.0)
+    mass = lambda g: float(body.from_genes(g[: body.NUM_GENES]).total_mass_kg())  # noqa: E731
+    mass_kg = np.array([mass(g) for g in genomes])
+    assert np.ptp(mass_kg) > 1.0  # the bodies differ, so a shared kg load would not pass below
+    frac = np.asarray(sc.load_kg).reshape(3, 4, 2) / mass_kg[:, None, None]
+    np.testing.assert_allclose(frac, np.broadcast_to(frac[:1, :, :1], frac.shape), rtol=1e-5)
+    assert np.all((frac >= 0) & (frac <= 0.5)) and np.ptp(frac[0, :, 0]) > 0.05  # one per trial
+    with pytest.raises(ValueError, match="max_load_pct"):
+        fitness.make_evaluate(fitness.EvalConfig(max_load_pct=-1.0))
 
 
 def test_bad_config_is_refused():

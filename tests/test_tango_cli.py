@@ -264,6 +264,9 @@ def test_biped_bad_init_file_or_speed_range_is_refused(tango, tmp_path, capsys):
     assert tango.main(["--problem", "biped", *standing, "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--standing-trials" in err[0], err
+    assert tango.main(["--problem", "biped", "--max-load-pct", "-5", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--max-load-pct" in err[0], err
     assert not out.exists()
     import argparse
 
