@@ -46,7 +46,8 @@ class EvalConfig:
     standing_trials: int = 0
     # each trial carries an extra torso load drawn from U[0, max_load_pct] % of the body's own
     # (unloaded) mass, the same fraction for every individual and both directions; §5.3 evolves
-    # unloaded (0, the paper) and Fig. 6 then walks with up to 200 %
+    # unloaded (0, the paper) and Fig. 6 then walks with up to 200 %. In "body" units p and f
+    # are measured against the loaded weight, so carrying is not scored as wasted torque
     max_load_pct: float = 0.0
 
     def wiring(self) -> controller.Wiring:

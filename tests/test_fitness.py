@@ -112,6 +112,11 @@ def test_training_loads_are_a_shared_fraction_of_each_body_and_leave_speeds_alon
     frac = np.asarray(sc.load_kg).reshape(3, 4, 2) / mass_kg[:, None, None]
     np.testing.assert_allclose(frac, np.broadcast_to(frac[:1, :, :1], frac.shape), rtol=1e-5)
     assert np.all((frac >= 0) & (frac <= 0.5)) and np.ptp(frac[0, :, 0]) > 0.05  # one per trial
+    one = jax.tree.map(lambda a: a[3], sc)  # individual 0, trial 1, backward
+    model, params, _ = sim.make_body(body.base_model(), one, one.key, noise=False)
+    want_kg = mass_kg[0] * (1 + frac[0, 1, 1])
+    assert float(params.total_mass_kg()) == pytest.approx(want_kg, rel=1e-5)
+    assert float(model.body_mass.sum()) == pytest.approx(want_kg, rel=1e-4)  # in the MJX model
     with pytest.raises(ValueError, match="max_load_pct"):
         fitness.make_evaluate(fitness.EvalConfig(max_load_pct=-1.0))
 
