@@ -113,10 +113,16 @@ def test_training_loads_are_a_shared_fraction_of_each_body_and_leave_speeds_alon
     np.testing.assert_allclose(frac, np.broadcast_to(frac[:1, :, :1], frac.shape), rtol=1e-5)
     assert np.all((frac >= 0) & (frac <= 0.5)) and np.ptp(frac[0, :, 0]) > 0.05  # one per trial
     one = jax.tree.map(lambda a: a[3], sc)  # individual 0, trial 1, backward
-    model, params, _ = sim.make_body(body.base_model(), one, one.key, noise=False)
+
+    @jax.jit  # eager MJX model building takes ~15 s on CPU; compiled, under 1 s
+    def masses_kg(model, s):
+        m, params, _ = sim.make_body(model, s, s.key, noise=False)
+        return params.total_mass_kg(), m.body_mass.sum()
+
     want_kg = mass_kg[0] * (1 + frac[0, 1, 1])
-    assert float(params.total_mass_kg()) == pytest.approx(want_kg, rel=1e-5)
-    assert float(model.body_mass.sum()) == pytest.approx(want_kg, rel=1e-4)  # in the MJX model
+    params_kg, model_kg = masses_kg(body.base_model(), one)
+    assert float(params_kg) == pytest.approx(want_kg, rel=1e-5)
+    assert float(model_kg) == pytest.approx(want_kg, rel=1e-4)  # in the MJX model
     with pytest.raises(ValueError, match="max_load_pct"):
         fitness.make_evaluate(fitness.EvalConfig(max_load_pct=-1.0))
 
