@@ -142,9 +142,11 @@ def trial_scenarios(key: jax.Array, genomes: jax.Array, cfg: EvalConfig) -> sim.
     if cfg.max_load_pct > 0:  # static: the paper's unloaded evaluation draws nothing
         load_frac = jax.random.uniform(k_load, (cfg.trials, 1), maxval=cfg.max_load_pct / 100)
         mass_kg = jax.vmap(lambda g: body.from_genes(g[: body.NUM_GENES]).total_mass_kg())(
-            flat_genes
+            genomes.astype(jnp.float32)
+        )  # (n,) unloaded
+        load_kg = rep(jnp.broadcast_to(load_frac, (cfg.trials, 2))) * jnp.repeat(
+            mass_kg, cfg.trials * 2
         )
-        load_kg = rep(jnp.broadcast_to(load_frac, (cfg.trials, 2))) * mass_kg
     return sim.Scenario(
         genes=flat_genes,
         key=rep(keys),
