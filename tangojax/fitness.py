@@ -135,18 +135,15 @@ def trial_scenarios(key: jax.Array, genomes: jax.Array, cfg: EvalConfig) -> sim.
     target = speeds * jnp.array([1.0, -1.0])  # (trials, 2), signed
     keys = jax.random.split(k_run, (cfg.trials, 2))  # raw or typed keys alike
     rep = lambda a: jnp.broadcast_to(a, (n,) + a.shape).reshape((-1,) + a.shape[2:])  # noqa: E731
-    flat_genes = jnp.repeat(genomes.astype(jnp.float32), cfg.trials * 2, axis=0)
+    genes = genomes.astype(jnp.float32)
+    flat_genes = jnp.repeat(genes, cfg.trials * 2, axis=0)
     m = flat_genes.shape[0]
     full = lambda v: jnp.full((m,), v, jnp.float32)  # noqa: E731
     load_kg = full(0.0)
     if cfg.max_load_pct > 0:  # static: the paper's unloaded evaluation draws nothing
-        load_frac = jax.random.uniform(k_load, (cfg.trials, 1), maxval=cfg.max_load_pct / 100)
-        mass_kg = jax.vmap(lambda g: body.from_genes(g[: body.NUM_GENES]).total_mass_kg())(
-            genomes.astype(jnp.float32)
-        )  # (n,) unloaded
-        load_kg = rep(jnp.broadcast_to(load_frac, (cfg.trials, 2))) * jnp.repeat(
-            mass_kg, cfg.trials * 2
-        )
+        frac = jax.random.uniform(k_load, (cfg.trials, 1), maxval=cfg.max_load_pct / 100)
+        mass_kg = jax.vmap(lambda g: body.from_genes(g[: body.NUM_GENES]).total_mass_kg())(genes)
+        load_kg = (mass_kg[:, None, None] * jnp.broadcast_to(frac, (cfg.trials, 2))).reshape(-1)
     return sim.Scenario(
         genes=flat_genes,
         key=rep(keys),
