@@ -56,6 +56,7 @@ EVAL_FLAGS = {
     "episode_seconds": "--episode-seconds",
     "knee_pressure": "--knee-pressure",
     "knee_extend_rad_s": "--knee-extend-rad-s",
+    "push_off_deadzone": "--push-off-deadzone",
     "max_flight_s": "--max-flight-s",
     "direction_score": "--direction-score",
     "min_speed_m_s": "--min-speed-m-s",
@@ -73,6 +74,7 @@ LATER_EVAL_DEFAULTS = {
     "eval.direction_score": "worse",
     "eval.standing_trials": 0,
     "eval.max_load_pct": 0.0,
+    "eval.push_off_deadzone": 0.0,
 }  # min/max_speed_m_s were EvalConfig fields from the start, so every checkpoint records them
 
 
@@ -119,15 +121,17 @@ def _host_port(s: str) -> str:
     return s
 
 
-def _float_in(lo: float, hi: float, lo_open: bool = False):
+def _float_in(lo: float, hi: float, lo_open: bool = False, hi_open: bool = False):
     def parse(s: str) -> float:
         try:
             v = float(s)
         except ValueError:
             v = math.nan
-        ok = math.isfinite(v) and (v > lo if lo_open else v >= lo) and v <= hi
+        above = v > lo if lo_open else v >= lo
+        ok = math.isfinite(v) and above and (v < hi if hi_open else v <= hi)
         if not ok:
-            bound = f"{'>' if lo_open else '>='} {lo:g}" + (f" and <= {hi:g}" if hi < 1e300 else "")
+            upper = f" and {'<' if hi_open else '<='} {hi:g}" if hi < 1e300 else ""
+            bound = f"{'>' if lo_open else '>='} {lo:g}" + upper
             raise argparse.ArgumentTypeError(f"must be a number {bound}, got {s!r}")
         return v
 
@@ -185,6 +189,13 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="biped: top knee extension speed in rad/s per unit activation, (0, 10] (default 10; "
         "controller.Wiring)",
+    )
+    a(
+        "--push-off-deadzone",
+        type=_float_in(0.0, 1.0, hi_open=True),
+        default=None,
+        help="biped: the (j) ankle push-off reads the COM output beyond ± this only, [0, 1) "
+        "(default 0, the paper; controller.Wiring)",
     )
     a(
         "--max-flight-s",

@@ -43,9 +43,9 @@ nonneg_int = _number(int, lambda v: v >= 0, "a whole number ≥ 0")
 
 
 def add_walk_flags(p: argparse.ArgumentParser) -> None:
-    """--knee-pressure / --knee-extend-rad-s / --max-flight-s: override the walk settings that a
-    genome file records (controller.Wiring and the hop limit; tango.py writes them into
-    champion.npz). `walk_flags(args)` collects them for `genome.walk_settings`."""
+    """--knee-pressure / --knee-extend-rad-s / --push-off-deadzone / --max-flight-s: override
+    the walk settings that a genome file records (controller.Wiring and the hop limit; tango.py
+    writes them into champion.npz). `walk_flags(args)` collects them for `genome.walk_settings`."""
     p.add_argument(
         "--knee-pressure",
         choices=("always", "stance"),
@@ -56,6 +56,9 @@ def add_walk_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--knee-extend-rad-s", type=_number(float, lambda v: 0 < v <= 10, "in (0, 10]"),
                    default=None, help="top knee extension speed, rad/s per unit activation "
                    "(default: as the genome file records, else 10)")  # fmt: skip
+    p.add_argument("--push-off-deadzone", type=_number(float, lambda v: 0 <= v < 1, "in [0, 1)"),
+                   default=None, help="(j) ankle push-off reads the COM output beyond ± this "
+                   "only (default: as the genome file records, else 0)")  # fmt: skip
     p.add_argument("--max-flight-s", type=positive_float, default=None,
                    help="a walk ends as a fall when both feet stay in the air longer than this "
                    "(s; default: as the genome file records, else no limit)")  # fmt: skip

@@ -77,6 +77,10 @@ class Wiring:
     # Below 10, a knee that lands bent resists the load instead of snapping straight under it,
     # which launched the body off the ground.
     knee_extend_rad_s: float = V_SCALE_RAD_S[1]
+    # (j) push-off reads the own COM output beyond ±d only, COM − clip(COM, −d, d). The paper's
+    # 0 drives the ankle from the smallest COM signal; the slow lean of a body standing still
+    # then feeds the ankle, which tips it further (results/EVOLUTION.md, sessions 5 and 7).
+    push_off_deadzone: float = 0.0
 
     def validate(self) -> None:
         """Raise ValueError naming the offending field."""
@@ -87,6 +91,8 @@ class Wiring:
         if not 0 < self.knee_extend_rad_s <= V_SCALE_RAD_S[1]:
             raise ValueError(f"knee_extend_rad_s must be in (0, {V_SCALE_RAD_S[1]:g}], got "
                              f"{self.knee_extend_rad_s!r}")  # fmt: skip
+        if not 0 <= self.push_off_deadzone < 1:  # COM's output is a tanh, in (−1, 1)
+            raise ValueError(f"push_off_deadzone must be in [0, 1), got {self.push_off_deadzone!r}")
 
 
 PAPER = Wiring()
@@ -222,6 +228,10 @@ def _drive(
     pressure = s.foot_force_n / FORCE_REF_N
     if wiring.knee_pressure == "stance":
         pressure = pressure * stance(state)
+    push_com = a[:, COM]
+    if wiring.push_off_deadzone > 0:  # static: the paper's wiring is traced unchanged
+        d = wiring.push_off_deadzone
+        push_com = push_com - jnp.clip(push_com, -d, d)
     rows = [
         WTA_SELF * win - WTA_CROSS * win[::-1] + WTA_INPUT * (contact - contact[::-1]),  # WIN
         p.w_com @ jnp.stack([pitch, rate, hip, vx]),  # COM (c)
@@ -230,7 +240,7 @@ def _drive(
         w[0] * a[:, SH] + w[1] * a[:, WH] + w[2] * a[:, FWD] + w[3] * a[:, BWD],  # HV (l)
         p.w_hip_torque[0] * (hip_vel - V_SCALE_RAD_S[0] * a[:, HV]),  # HT (e)
         p.w_knee[0] * pressure + p.w_knee[1] * a[:, BWD],  # KV (h)(m)
-        p.w_ankle[0] * ankle + p.w_ankle[1] * a[:, COM],  # AV (i)(j)
+        p.w_ankle[0] * ankle + p.w_ankle[1] * push_com,  # AV (i)(j)
         jnp.zeros(2),  # FWD: set by the reflex, then decays
         jnp.zeros(2),  # BWD
         p.w_decay[0] * o[:, COM],  # DEC (k)

@@ -36,6 +36,7 @@ class EvalConfig:
     # controller.Wiring, flat so that flags and champion.npz metadata stay scalars
     knee_pressure: str = controller.PAPER.knee_pressure
     knee_extend_rad_s: float = controller.PAPER.knee_extend_rad_s
+    push_off_deadzone: float = controller.PAPER.push_off_deadzone
     max_flight_s: float = float("inf")  # sim.SimConfig.max_flight_s: a longer hop is a fall
     # how a trial's forward and backward walks combine: "worse" (the paper's §5.1 step 4), "mean",
     # or one direction only ("forward", "backward": a curriculum stage; both are still walked)
@@ -51,7 +52,7 @@ class EvalConfig:
     max_load_pct: float = 0.0
 
     def wiring(self) -> controller.Wiring:
-        return controller.Wiring(self.knee_pressure, self.knee_extend_rad_s)
+        return controller.Wiring(self.knee_pressure, self.knee_extend_rad_s, self.push_off_deadzone)
 
     def sim_config(self) -> sim.SimConfig:
         return sim.SimConfig(seconds=self.episode_seconds, early_exit=self.early_exit,

@@ -96,7 +96,8 @@ def walk_settings(meta: dict, **overrides) -> dict:
 def describe(settings: dict) -> str:
     """One line for `walk_settings(...)`: knee wiring and hop limit."""
     w = settings["wiring"]
-    return (f"knee pressure {w.knee_pressure}, knee extension {w.knee_extend_rad_s:g} rad/s, "
+    dead = f", push-off dead zone ±{w.push_off_deadzone:g}" if w.push_off_deadzone else ""
+    return (f"knee pressure {w.knee_pressure}, knee extension {w.knee_extend_rad_s:g} rad/s{dead}, "
             f"hop limit {settings['max_flight_s']:g} s")  # fmt: skip
 
 

@@ -221,6 +221,32 @@ def test_stance_knee_wiring_leaves_a_loaded_swing_knee_passive_and_slows_extensi
                                float(c_paper.v_desired_rad_s[R, 1]), rtol=1e-4)  # fmt: skip
 
 
+def test_push_off_deadzone_silences_a_small_com_and_shifts_a_large_one():
+    """Wiring(push_off_deadzone=d): (j) reads COM − clip(COM, ±d); every other input stays."""
+    d = 0.1
+    w = controller.Wiring(push_off_deadzone=d)
+    s = sensors(angles=[[0.0, 0.0, 0.04], [0.0, 0.0, -0.02]])
+    st = controller.init_state(jax.random.PRNGKey(0))
+    for y_com in ((0.05, -0.08), (0.6, -0.9)):  # COM output g·y ≈ tanh: small, then large
+        st = st.replace(y=st.y.at[:, C.COM].set(jnp.asarray(y_com)))
+        a = controller.activations(P, st)
+        com = np.asarray(a[:, C.COM])
+        paper = np.asarray(controller._drive(P, st, a, s))
+        dead = np.asarray(controller._drive(P, st, a, s, w))
+        others = [i for i in range(C.N_PER_LEG) if i != C.AV]
+        np.testing.assert_array_equal(dead[:, others], paper[:, others])
+        beyond = com - np.clip(com, -d, d)
+        w_j = float(P.w_ankle[1])
+        np.testing.assert_allclose(dead[:, C.AV] - paper[:, C.AV], w_j * (beyond - com), atol=1e-6)
+        if np.all(np.abs(com) < d):  # the ankle is a plain spring: −w_i · angle only
+            np.testing.assert_allclose(dead[:, C.AV], float(P.w_ankle[0]) * np.array([0.04, -0.02]),
+                                       rtol=1e-6)  # fmt: skip
+        else:
+            assert np.all(np.abs(beyond) > 0.3)  # the large case really reaches past d
+    with pytest.raises(ValueError, match="push_off_deadzone"):
+        controller.Wiring(push_off_deadzone=1.0).validate()
+
+
 def test_wiring_is_read_from_genome_metadata_and_validated():
     from tangojax import genome
 
@@ -235,6 +261,9 @@ def test_wiring_is_read_from_genome_metadata_and_validated():
     assert genome.hop_limit_s({"eval_max_flight_s": 0.05}, override=0.2) == 0.2
     settings = genome.walk_settings(meta, knee_pressure=None, max_flight_s=0.1)
     assert settings == {"wiring": controller.Wiring("stance", 1.0), "max_flight_s": 0.1}
+    dead = controller.Wiring(push_off_deadzone=0.1)
+    assert genome.wiring({"eval_push_off_deadzone": 0.1}) == dead
+    assert genome.wiring(meta, push_off_deadzone=0.2).push_off_deadzone == 0.2
     for bad in ({"eval_knee_pressure": "swing"}, {"eval_knee_extend_rad_s": 0.0}):
         with pytest.raises(ValueError, match="knee_"):
             genome.wiring(bad)

@@ -143,6 +143,7 @@ def tango():
         (["--knee-pressure", "swing"], "--knee-pressure"),
         (["--knee-extend-rad-s", "0"], "--knee-extend-rad-s"),
         (["--knee-extend-rad-s", "11"], "--knee-extend-rad-s"),
+        (["--push-off-deadzone", "1"], "--push-off-deadzone"),
         (["--max-flight-s", "0"], "--max-flight-s"),
         (["--max-flight-s", "0.05"], "--max-flight-s"),  # sphere has no walks
         (["--direction-score", "mean"], "--direction-score"),
