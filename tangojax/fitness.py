@@ -52,7 +52,9 @@ class EvalConfig:
     max_load_pct: float = 0.0
 
     def wiring(self) -> controller.Wiring:
-        return controller.Wiring(self.knee_pressure, self.knee_extend_rad_s, self.push_off_deadzone)
+        # by name, from Wiring's own fields: a new wiring switch cannot be dropped here
+        names = (f.name for f in dataclasses.fields(controller.Wiring))
+        return controller.Wiring(**{k: getattr(self, k) for k in names})
 
     def sim_config(self) -> sim.SimConfig:
         return sim.SimConfig(seconds=self.episode_seconds, early_exit=self.early_exit,
