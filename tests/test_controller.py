@@ -227,10 +227,12 @@ def test_push_off_deadzone_silences_a_small_com_and_shifts_a_large_one():
     w = controller.Wiring(push_off_deadzone=d)
     s = sensors(angles=[[0.0, 0.0, 0.04], [0.0, 0.0, -0.02]])
     st = controller.init_state(jax.random.PRNGKey(0))
-    for y_com in ((0.05, -0.08), (0.6, -0.9)):  # COM output g·y ≈ tanh: small, then large
+    # COM output tanh(g·y), g = 1: within ±d on both legs, then well beyond it on both
+    for y_com, within in (((0.05, -0.08), True), ((0.6, -0.9), False)):
         st = st.replace(y=st.y.at[:, C.COM].set(jnp.asarray(y_com)))
         a = controller.activations(P, st)
         com = np.asarray(a[:, C.COM])
+        assert np.all(np.abs(com) < d) == within  # each case is the one it claims to be
         paper = np.asarray(controller._drive(P, st, a, s))
         dead = np.asarray(controller._drive(P, st, a, s, w))
         others = [i for i in range(C.N_PER_LEG) if i != C.AV]
@@ -238,7 +240,7 @@ def test_push_off_deadzone_silences_a_small_com_and_shifts_a_large_one():
         beyond = com - np.clip(com, -d, d)
         w_j = float(P.w_ankle[1])
         np.testing.assert_allclose(dead[:, C.AV] - paper[:, C.AV], w_j * (beyond - com), atol=1e-6)
-        if np.all(np.abs(com) < d):  # the ankle is a plain spring: −w_i · angle only
+        if within:  # the ankle is a plain spring: −w_i · angle only
             np.testing.assert_allclose(dead[:, C.AV], float(P.w_ankle[0]) * np.array([0.04, -0.02]),
                                        rtol=1e-6)  # fmt: skip
         else:
