@@ -8,6 +8,11 @@ units of tangojax.controller.GENE_TABLE and tangojax.body.GENE_TABLE) to named g
 picks one entry of a vector field, no index sets them all. Prints seconds up, steps, reflex
 pulses and seconds with both feet in the air (hops) per push speed, means over --trials keys
 (for reading why a genome falls: results/EVOLUTION.md).
+
+    python experiments/variants.py --genome results/champion.npz --nudge 0.08 --velocities -0.3
+
+--nudge D adds, in the same call, every single-gene step of ±D (genes are in [0, 1]) and ranks
+them by their worst speed's mean seconds up: which one gene, moved how far, rescues a fall.
 """
 
 from __future__ import annotations
@@ -61,9 +66,20 @@ def main(argv=None) -> int:
         default=1,
         help="walks per variant and speed, each with its own key; means are printed",
     )
+    p.add_argument(
+        "--nudge",
+        type=positive_float,
+        default=None,
+        metavar="D",
+        help="also every single-gene step of +D and -D (genes in [0, 1]), ranked by the worst "
+        "speed's seconds up",
+    )
+    p.add_argument("--top", type=positive_int, default=15, help="ranked nudges to print (15)")
     add_walk_flags(p)
     p.add_argument("--json", action="store_true", help="last line: one JSON object")
     args = p.parse_args(argv)  # fmt: skip
+    if args.nudge is not None and args.nudge >= 1:
+        fail(PROG, f"argument --nudge: must be in (0, 1), got {args.nudge:g}")
 
     import numpy as np
 
@@ -80,6 +96,16 @@ def main(argv=None) -> int:
             rows.append(genome.apply_set(g0, text))
         except ValueError as e:
             fail(PROG, f"argument --set: {e}")
+    labels = ["(as given)"] + args.set
+    names = genome.gene_names()
+    nudges = []  # (gene index, step) of each nudge row, in row order
+    for i in range(len(g0) if args.nudge else 0):
+        for step in (-args.nudge, args.nudge):
+            g = np.array(rows[0])
+            g[i] = np.clip(g[i] + step, 0.0, 1.0)
+            if g[i] != rows[0][i]:  # a gene at its bound has one nudge only
+                rows.append(g)
+                nudges.append((i, step))
 
     import jax
     import jax.numpy as jnp
@@ -99,7 +125,7 @@ def main(argv=None) -> int:
     print(genome.describe(settings))
     print("push m/s: " + " ".join(f"{x:+.2f}" for x in args.velocities))
     report = []
-    for i, label in enumerate(["(as given)"] + args.set):
+    for i, label in enumerate(labels):
         print(f"{label}\n  up s   {' '.join(f'{x:5.2f}' for x in up[i])}\n"
               f"  steps  {' '.join(f'{x:5.1f}' for x in steps[i])}\n"
               f"  pulses {' '.join(f'{x:5.1f}' for x in fires[i])}\n"
@@ -107,6 +133,22 @@ def main(argv=None) -> int:
         report.append({"set": label, "seconds_up": up[i].tolist(), "steps": steps[i].tolist(),
                        "reflex_pulses": fires[i].tolist(),
                        "flight_s": in_air[i].tolist()})  # fmt: skip
+    ranked = []
+    if nudges:
+        first = 1 + len(args.set)
+        worst = up[first:].min(axis=1)
+        order = np.lexsort((-up[first:].mean(axis=1), -worst))  # worst speed first, then mean
+        print(f"single-gene nudges of ±{args.nudge:g}, best {min(args.top, len(order))} of "
+              f"{len(order)} by the worst speed (as given: {up[0].min():.2f} s)")  # fmt: skip
+        for j in order:
+            i, step = nudges[j]
+            ranked.append({"gene": names[i], "index": i, "step": step,
+                           "value": genome.physical_value(rows[first + j], i),
+                           "from": genome.physical_value(rows[0], i),
+                           "seconds_up": up[first + j].tolist()})  # fmt: skip
+        for r in ranked[: args.top]:
+            print(f"  {r['gene']:22s} {r['step']:+6.3f}  {r['from']:8.4g} -> {r['value']:<8.4g} "
+                  f"up s {' '.join(f'{x:5.2f}' for x in r['seconds_up'])}")  # fmt: skip
     if args.json:
         print(
             json.dumps(
@@ -118,6 +160,8 @@ def main(argv=None) -> int:
                     **dataclasses.asdict(settings["wiring"]),
                     "max_flight_s": settings["max_flight_s"],
                     "variants": report,
+                    "nudge": args.nudge,
+                    "nudges": ranked,
                 }
             )
         )

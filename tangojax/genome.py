@@ -111,6 +111,23 @@ def gene_slots() -> dict:
     return slots
 
 
+def gene_names() -> list[str]:
+    """One name per gene, in genome order: a field, or `field[i]` for an entry of a vector field."""
+    names = []
+    for name, (_, size, *_rest) in gene_slots().items():
+        names += [f"{name}[{i}]" for i in range(size)] if size > 1 else [name]
+    return names
+
+
+def physical_value(genes, index: int) -> float:
+    """Gene `index` of `genes` in the units of its GENE_TABLE row (the inverse of `apply_set`)."""
+    for start, size, lo, hi, log in gene_slots().values():
+        if start <= index < start + size:
+            g = float(genes[index])
+            return float(lo * (hi / lo) ** g if log else lo + g * (hi - lo))
+    raise IndexError(f"gene index {index} is outside 0..{sim.NUM_GENES - 1}")
+
+
 def apply_set(genes, text: str) -> np.ndarray:
     """A copy of `genes` with physical values assigned, e.g. "w_knee[1]=-1, tau=2" (units of the
     GENE_TABLEs; an index picks one entry, none the whole field); ValueError names the fault."""

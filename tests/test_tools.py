@@ -103,20 +103,42 @@ def test_variant_genes_map_physical_values():
     assert float(p.w_knee[1]) == pytest.approx(-3.0, abs=1e-5)  # other entry untouched
     assert np.allclose(np.asarray(p.tau)[list(controller.EVOLVED)], 2.0, rtol=1e-5)
     assert float(body.from_genes(g[: body.NUM_GENES]).leg_length_m) == pytest.approx(0.25)
+    names = genome.gene_names()  # physical_value reads back what apply_set wrote
+    assert len(names) == g.size and names[0] == body.GENE_TABLE[0][0]
+    for name, want in (("w_knee[0]", -1.0), ("tau[3]", 2.0), ("leg_length_m", 0.25)):
+        assert genome.physical_value(g, names.index(name)) == pytest.approx(want, rel=1e-5)
     for bad, why in (("w_knee[2]=1", "index 2"), ("w_knee=9", "outside"), ("nope=1", "unknown"),
                      ("w_knee", "NAME=VALUE")):  # fmt: skip
         with pytest.raises(ValueError, match=why):
             genome.apply_set(g0, bad)
 
 
-def test_variants_rows_and_bad_set(capsys):
+def test_variants_rows_nudges_and_bad_input(capsys):
+    import numpy as np
+
+    from tangojax import genome
+
     args = ["--set", "w_hip_torque=0.5", "--velocities", "0.2", "-0.2", "--seconds", "0.3"]
-    assert variants.main(args + ["--json"]) == 0
+    assert variants.main(args + ["--nudge", "0.05", "--json"]) == 0
     out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert [v["set"] for v in out["variants"]] == ["(as given)", "w_hip_torque=0.5"]
     for v in out["variants"]:  # 0.3 s: everyone still up
         assert v["seconds_up"] == pytest.approx([0.3, 0.3])
-    with pytest.raises(SystemExit) as e:
-        variants.main(["--set", "w_knee=9"])
-    assert e.value.code == 2
-    one_line_error(capsys, "--set")
+    g0 = genome.handset()
+    assert len(out["nudges"]) == int((g0 > 0).sum() + (g0 < 1).sum())  # one step at a bound
+    assert {(r["index"], r["step"]) for r in out["nudges"]} >= {(0, 0.05), (0, -0.05)}
+    slots = genome.gene_slots()
+    for r in out["nudges"]:
+        assert genome.gene_names()[r["index"]] == r["gene"]
+        assert r["from"] == pytest.approx(genome.physical_value(g0, r["index"]), rel=1e-5)
+        moved = np.array(g0)
+        moved[r["index"]] = np.clip(moved[r["index"]] + r["step"], 0, 1)
+        assert r["value"] == pytest.approx(genome.physical_value(moved, r["index"]), rel=1e-5)
+        lo, hi = slots[r["gene"].split("[")[0]][2:4]
+        assert min(lo, hi) <= r["value"] <= max(lo, hi)
+        assert r["seconds_up"] == pytest.approx([0.3, 0.3])
+    for bad, flag in ((["--set", "w_knee=9"], "--set"), (["--nudge", "1"], "--nudge")):
+        with pytest.raises(SystemExit) as e:
+            variants.main(bad)
+        assert e.value.code == 2
+        one_line_error(capsys, flag)
