@@ -58,6 +58,9 @@ def save(path: str, genes, **meta) -> None:
     os.close(fd)
     extra = {k: np.asarray(v) for k, v in meta.items()}
     np.savez(tmp, genes=np.asarray(genes, np.float32), **extra)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)  # mkstemp's 0600 would hide a shared champion from others
     os.replace(tmp, path)
 
 

@@ -113,6 +113,28 @@ def test_variant_genes_map_physical_values():
             genome.apply_set(g0, bad)
 
 
+def test_genome_file_round_trips_readable_by_others_and_refuses_a_truncated_one(tmp_path):
+    import os
+
+    import numpy as np
+
+    from tangojax import genome
+
+    path = tmp_path / "champ.npz"
+    g0 = genome.handset()
+    genome.save(str(path), g0, fitness=7.5, eval_knee_pressure="stance")
+    genes, meta = genome.load(str(path))
+    np.testing.assert_array_equal(genes, g0)
+    assert meta == {"fitness": 7.5, "eval_knee_pressure": "stance"}
+    umask = os.umask(0)
+    os.umask(umask)
+    assert path.stat().st_mode & 0o777 == 0o666 & ~umask
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["champ.npz"]  # no temp file left
+    path.write_bytes(path.read_bytes()[:100])
+    with pytest.raises(ValueError, match="not a readable"):
+        genome.load(str(path))
+
+
 def test_variants_rows_nudges_and_bad_input(capsys):
     import numpy as np
 
