@@ -40,6 +40,7 @@ GA_FLAGS = {
     "mutation_final": "--mutation-final",
     "mutation_decay_generations": "--mutation-decay",
     "mutation_schedule": "--mutation-schedule",
+    "mutation_gene_prob": "--mutation-prob",
     "crossover_prob": "--crossover",
     "neighbourhood_radius": "--radius",
     "tournament_size": "--tournament",
@@ -287,6 +288,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="shape of the mutation decay (default exponential)",
     )
     a(
+        "--mutation-prob",
+        type=_float_in(0.0, 1.0, lo_open=True),
+        default=1.0,
+        help="per-gene chance that a child's gene is mutated, (0, 1] (default 1: every gene, the "
+        "paper); lower takes bigger steps in fewer genes at the same --mutation",
+    )
+    a(
         "--crossover",
         type=_float_in(0.0, 1.0),
         default=0.5,
@@ -411,6 +419,7 @@ def _ga_config(args):
             mutation_final=args.mutation_final,
             mutation_decay_generations=args.mutation_decay,
             mutation_schedule=args.mutation_schedule,
+            mutation_gene_prob=args.mutation_prob,
             crossover_prob=args.crossover,
             neighbourhood_radius=args.radius,
             tournament_size=args.tournament,

@@ -132,11 +132,15 @@ def check_compatible(
     with _manager(directory, create=False) as mngr:
         info = _read_info(mngr, step)
     now = config_dict(cfg)
-    field = _first_difference(info["config"], now)
+    # A GAConfig field added after a checkpoint was written reads as its default there: the
+    # run had that behaviour (e.g. mutation_gene_prob = 1, every gene mutated).
+    born = {f.name: f.default for f in dataclasses.fields(ga.GAConfig)}
+    saved_cfg = {**{k: v for k, v in born.items() if k not in info["config"]}, **info["config"]}
+    field = _first_difference(saved_cfg, now)
     if field is not None:
         raise CheckpointError(
             f"config field '{field}' differs from the checkpoint "
-            f"(checkpoint: {info['config'].get(field)!r}, now: {now.get(field)!r})",
+            f"(checkpoint: {saved_cfg.get(field)!r}, now: {now.get(field)!r})",
             field,
         )
     for key, value in (expect or {}).items():

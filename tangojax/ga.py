@@ -54,6 +54,10 @@ class GAConfig:
     mutation_final: float = 0.01
     mutation_decay_generations: int = 800
     mutation_schedule: str = "exponential"
+    # Chance that a child's gene is mutated at all (1 = every gene, the paper). Below 1 the
+    # GA can take a large step in one gene without every other gene moving too: a coordinate
+    # move that all-gene mutation of the same size almost never makes (results/EVOLUTION.md).
+    mutation_gene_prob: float = 1.0
     crossover_prob: float = 0.5  # per-gene probability of taking the second parent's gene
     neighbourhood_radius: int = 3  # mates come from the 2r+1 cells around the child's cell
     tournament_size: int = 2  # parents = fittest of this many random neighbours
@@ -68,6 +72,7 @@ class GAConfig:
         rules += [(n, "must be >= 0", lambda v: v >= 0) for n in _AT_LEAST_0]
         rules += [(n, "must be finite and >= 0", lambda v: 0 <= v < float("inf")) for n in _FLOATS]
         rules += [("crossover_prob", "must be in [0, 1]", lambda v: 0 <= v <= 1),
+                  ("mutation_gene_prob", "must be in (0, 1]", lambda v: 0 < v <= 1),
                   ("migrants", f"must be <= pop ({self.pop})", lambda v: v <= self.pop),
                   ("mutation_schedule", f"must be one of {SCHEDULES}", SCHEDULES.__contains__),
                   ("mutation_final", "must be > 0 for the exponential schedule",
@@ -211,11 +216,14 @@ def breed_island(key, genomes, fitness, m, crossover_prob, cfg: GAConfig) -> jax
     """
     pop, genes = genomes.shape
     t = cfg.tournament_size
-    u = jax.random.uniform(key, (pop, 2 * t + 3 * genes), genomes.dtype)
-    u_sel, u_x, u_mut, u_new = jnp.split(u, [2 * t, 2 * t + genes, 2 * t + 2 * genes], axis=1)
+    sparse = cfg.mutation_gene_prob < 1  # static: the paper's draw stays bit for bit the same
+    u = jax.random.uniform(key, (pop, 2 * t + (4 if sparse else 3) * genes), genomes.dtype)
+    cuts = [2 * t + k * genes for k in range(1, 4 if sparse else 3)]
+    u_sel, u_x, u_mut, u_new, *u_which = jnp.split(u, [2 * t, *cuts], axis=1)
     parents = _select(u_sel.reshape(pop, 2, t), fitness, cfg.neighbourhood_radius)
     child = jnp.where(u_x < crossover_prob, genomes[parents[:, 1]], genomes[parents[:, 0]])
-    child = _mutate(u_mut, child, m)
+    mutated = _mutate(u_mut, child, m)
+    child = jnp.where(u_which[0] < cfg.mutation_gene_prob, mutated, child) if sparse else mutated
     # An island with no valid individual has nothing to inherit: restart it at random.
     child = jnp.where(jnp.any(jnp.isfinite(fitness)), child, u_new)
     if cfg.local_elitism:

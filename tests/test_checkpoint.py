@@ -89,6 +89,23 @@ def test_settings_added_later_resume_old_checkpoints_at_their_old_value(tmp_path
         checkpoint.check_compatible(tmp_path, CFG, expect={"seed": 1, **old})
 
 
+def test_ga_fields_added_later_read_as_their_default_in_old_checkpoints(tmp_path, monkeypatch):
+    """A checkpoint written before GAConfig.mutation_gene_prob existed resumes with its default
+    (every gene mutated, which is what such a run did) and refuses any other value."""
+    new = checkpoint.config_dict
+
+    def before_the_field(cfg):
+        return {k: v for k, v in new(cfg).items() if k != "mutation_gene_prob"}
+
+    monkeypatch.setattr(checkpoint, "config_dict", before_the_field)
+    checkpoint.save(tmp_path, ga.init(jax.random.PRNGKey(0), CFG, GENES), CFG, meta={"seed": 1})
+    monkeypatch.setattr(checkpoint, "config_dict", new)
+    assert checkpoint.check_compatible(tmp_path, CFG, expect={"seed": 1})["step"] == 0
+    sparse = ga.GAConfig(islands=2, pop=6, mutation_gene_prob=0.2)
+    with pytest.raises(checkpoint.CheckpointError, match="'mutation_gene_prob'.*1.0.*0.2"):
+        checkpoint.check_compatible(tmp_path, sparse)
+
+
 def test_refuses_when_there_is_no_checkpoint_and_creates_nothing(tmp_path):
     missing = tmp_path / "nope"
     with pytest.raises(checkpoint.CheckpointError, match="no checkpoint"):

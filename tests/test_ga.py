@@ -79,6 +79,22 @@ def test_mutation_is_uniform_within_half_m_and_clipped():
     assert np.array_equal(np.asarray(ga.mutate(KEY, x, 0.0)), np.asarray(x))
 
 
+def test_sparse_mutation_moves_that_share_of_genes_by_the_same_law():
+    """GAConfig.mutation_gene_prob p: about p of a child's genes get U[-m/2, m/2], the rest are
+    the parent's exactly; p = 1 mutates every gene."""
+    genomes, fit = jnp.full((400, 50), 0.5), jnp.zeros(400)
+    breed = jax.jit(ga.breed_island, static_argnums=5)
+    for p in (0.25, 1.0):
+        cfg = ga.GAConfig(pop=400, mutation_gene_prob=p, local_elitism=False)
+        d = np.asarray(breed(KEY, genomes, fit, 0.4, 0.5, cfg) - 0.5)
+        moved = d[d != 0]
+        assert abs(moved.size / d.size - p) < 0.01
+        assert np.abs(moved).max() <= 0.2 + 1e-6
+        np.testing.assert_allclose(moved.var(), 0.4**2 / 12, rtol=0.03)
+    with pytest.raises(ValueError, match="mutation_gene_prob"):
+        ga.GAConfig(mutation_gene_prob=0.0)
+
+
 def test_crossover_mixes_genes_from_both_parents():
     a, b = jnp.zeros((500, 40)), jnp.ones((500, 40))
     c = np.asarray(ga.crossover(KEY, a, b, 0.5))

@@ -144,6 +144,7 @@ def tango():
         (["--knee-extend-rad-s", "0"], "--knee-extend-rad-s"),
         (["--knee-extend-rad-s", "11"], "--knee-extend-rad-s"),
         (["--push-off-deadzone", "1"], "--push-off-deadzone"),
+        (["--mutation-prob", "0"], "--mutation-prob"),
         (["--max-flight-s", "0"], "--max-flight-s"),
         (["--max-flight-s", "0.05"], "--max-flight-s"),  # sphere has no walks
         (["--direction-score", "mean"], "--direction-score"),
