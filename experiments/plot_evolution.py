@@ -82,13 +82,16 @@ def main(argv=None) -> int:
         g = [r["generation"] + off for r in rows]
         c = colours[i % len(colours)]
         ax.plot(g, [r["best_fitness"] for r in rows], color=c, label=f"{label} best")
-        ax.plot(g, [r["mean_fitness"] for r in rows], "--", color=c, lw=0.8,
-                label=f"{label} mean")  # fmt: skip
+        # Many runs: one legend row each (best), so the legend still fits the figure.
+        mean_label = f"{label} mean" if len(data) <= 5 else None
+        ax.plot(g, [r["mean_fitness"] for r in rows], "--", color=c, lw=0.8, label=mean_label)
         if args.chain and i:
             ax.axvline(g[0], color="grey", ls=":", lw=0.8)
     ax.set_xlabel("generation (stages end to end)" if args.chain else "generation")
     ax.set_ylabel("fitness, eq. (2) (higher is better)")
     ax.grid(alpha=0.3)
+    if len(data) > 5:
+        ax.plot([], [], "--", color="grey", lw=0.8, label="dashed: population mean")
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     fig.tight_layout()
     fig.savefig(args.out, dpi=120)

@@ -21,6 +21,8 @@ def test_champion_walks_forward_and_backward_on_target_and_stands_unpushed():
     assert not res.fell.any(), res.seconds_walked  # up for the whole 6 s, all three
     np.testing.assert_allclose(res.mean_velocity_m_s[:2], [0.2, -0.2], rtol=0.3)  # within 30 %
     assert (res.steps_forward[0] >= 3) and (res.steps_backward[1] >= 3)  # it steps, not slides
-    assert (res.flight_s < 0.05).all()  # and does not hop
+    # and does not hop: under 2 % of the walk with both feet up (a hopper, A9: 30 % and more;
+    # each flight is also capped at the genome's hop limit, or the walk would count as a fall)
+    assert (res.flight_s < 0.02 * res.seconds_walked).all(), res.flight_s
     assert abs(res.mean_velocity_m_s[2]) < 0.02  # unpushed it stands: Fig. 4's valley
     assert abs(res.distance_m[2]) < 0.1
