@@ -41,6 +41,39 @@ from tangojax.cli import (  # noqa: E402
 PROG = "variants.py"
 
 
+def nudge_rows(g0, d: float) -> tuple[list, list]:
+    """Every single-gene step of -d and +d from g0, clipped to [0, 1]: ([(gene, step)], [genes]).
+    A gene already at a bound has the one step that moves it."""
+    import numpy as np
+
+    nudges, rows = [], []
+    for i in range(len(g0)):
+        for step in (-d, d):
+            g = np.array(g0)
+            g[i] = np.clip(g[i] + step, 0.0, 1.0)
+            if g[i] != g0[i]:
+                nudges.append((i, step))
+                rows.append(g)
+    return nudges, rows
+
+
+def rank_nudges(g0, nudges, rows, up) -> list[dict]:
+    """The nudges ranked by their worst speed's seconds up, then by the mean over speeds;
+    `up` (nudge, speed). Each: gene name, index, step, physical value from and to, seconds up."""
+    import numpy as np
+
+    from tangojax import genome
+
+    if not nudges:
+        return []
+    names = genome.gene_names()
+    order = np.lexsort((-up.mean(axis=1), -up.min(axis=1)))  # last key sorts first
+    return [{"gene": names[nudges[j][0]], "index": nudges[j][0], "step": nudges[j][1],
+             "value": genome.physical_value(rows[j], nudges[j][0]),
+             "from": genome.physical_value(g0, nudges[j][0]),
+             "seconds_up": up[j].tolist()} for j in order]  # fmt: skip
+
+
 def main(argv=None) -> int:
     p = Parser(prog=PROG, description=__doc__.split("\n\n")[0])
     p.add_argument("--genome", default="handset", help="genome .npz or 'handset' (default)")
@@ -97,15 +130,8 @@ def main(argv=None) -> int:
         except ValueError as e:
             fail(PROG, f"argument --set: {e}")
     labels = ["(as given)"] + args.set
-    names = genome.gene_names()
-    nudges = []  # (gene index, step) of each nudge row, in row order
-    for i in range(len(g0) if args.nudge else 0):
-        for step in (-args.nudge, args.nudge):
-            g = np.array(rows[0])
-            g[i] = np.clip(g[i] + step, 0.0, 1.0)
-            if g[i] != rows[0][i]:  # a gene at its bound has one nudge only
-                rows.append(g)
-                nudges.append((i, step))
+    nudges, nudged = nudge_rows(rows[0], args.nudge) if args.nudge else ([], [])
+    rows += nudged
 
     import jax
     import jax.numpy as jnp
@@ -133,19 +159,10 @@ def main(argv=None) -> int:
         report.append({"set": label, "seconds_up": up[i].tolist(), "steps": steps[i].tolist(),
                        "reflex_pulses": fires[i].tolist(),
                        "flight_s": in_air[i].tolist()})  # fmt: skip
-    ranked = []
-    if nudges:
-        first = 1 + len(args.set)
-        worst = up[first:].min(axis=1)
-        order = np.lexsort((-up[first:].mean(axis=1), -worst))  # worst speed first, then mean
-        print(f"single-gene nudges of ±{args.nudge:g}, best {min(args.top, len(order))} of "
-              f"{len(order)} by the worst speed (as given: {up[0].min():.2f} s)")  # fmt: skip
-        for j in order:
-            i, step = nudges[j]
-            ranked.append({"gene": names[i], "index": i, "step": step,
-                           "value": genome.physical_value(rows[first + j], i),
-                           "from": genome.physical_value(rows[0], i),
-                           "seconds_up": up[first + j].tolist()})  # fmt: skip
+    ranked = rank_nudges(rows[0], nudges, rows[len(labels) :], up[len(labels) :])
+    if ranked:
+        print(f"single-gene nudges of ±{args.nudge:g}, best {min(args.top, len(ranked))} of "
+              f"{len(ranked)} by the worst speed (as given: {up[0].min():.2f} s)")  # fmt: skip
         for r in ranked[: args.top]:
             print(f"  {r['gene']:22s} {r['step']:+6.3f}  {r['from']:8.4g} -> {r['value']:<8.4g} "
                   f"up s {' '.join(f'{x:5.2f}' for x in r['seconds_up'])}")  # fmt: skip
