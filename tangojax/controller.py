@@ -152,8 +152,14 @@ class Commands:
     max_torque_nm: jax.Array  # (2, 3), ≥ 0
 
 
-def _map(g, lo, hi, log):
+def gene_to_value(g, lo, hi, log):
+    """A gene in [0, 1] onto [lo, hi], linearly or log-linearly (numpy or jnp, any shape)."""
     return lo * (hi / lo) ** g if log else lo + g * (hi - lo)
+
+
+def value_to_gene(v, lo, hi, log):
+    """Inverse of `gene_to_value` (numpy; not clipped)."""
+    return np.log(v / lo) / np.log(hi / lo) if log else (v - lo) / (hi - lo)
 
 
 def from_genes(genes: jax.Array) -> ControllerParams:
@@ -161,7 +167,7 @@ def from_genes(genes: jax.Array) -> ControllerParams:
     g = jnp.clip(jnp.asarray(genes, jnp.float32), 0.0, 1.0)
     values, i = [], 0
     for _, size, lo, hi, log, _ in GENE_TABLE:
-        values.append(_map(g[i : i + size], lo, hi, log))
+        values.append(gene_to_value(g[i : i + size], lo, hi, log))
         i += size
     evolved = jnp.array(EVOLVED)
     values[0] = jnp.full(N_PER_LEG, WTA_TAU, jnp.float32).at[evolved].set(values[0])
@@ -174,7 +180,7 @@ def to_genes(values) -> np.ndarray:
     out = []
     for (_, size, lo, hi, log, _), v in zip(GENE_TABLE, values, strict=True):
         v = np.asarray(v, np.float64).reshape(size)
-        out.append(np.log(v / lo) / np.log(hi / lo) if log else (v - lo) / (hi - lo))
+        out.append(value_to_gene(v, lo, hi, log))
     return np.clip(np.concatenate(out), 0.0, 1.0).astype(np.float32)
 
 

@@ -126,8 +126,7 @@ def physical_value(genes, index: int) -> float:
     """Gene `index` of `genes` in the units of its GENE_TABLE row (the inverse of `apply_set`)."""
     for start, size, lo, hi, log in gene_slots().values():
         if start <= index < start + size:
-            g = float(genes[index])
-            return float(lo * (hi / lo) ** g if log else lo + g * (hi - lo))
+            return float(controller.gene_to_value(float(genes[index]), lo, hi, log))
     raise IndexError(f"gene index {index} is outside 0..{sim.NUM_GENES - 1}")
 
 
@@ -152,7 +151,7 @@ def apply_set(genes, text: str) -> np.ndarray:
             raise ValueError(f"{name}={v:g} is outside its range [{lo:g}, {hi:g}]")
         if idx is not None and int(idx) >= size:
             raise ValueError(f"{name} has {size} entries, index {idx} is out of range")
-        g = np.log(v / lo) / np.log(hi / lo) if log else (v - lo) / (hi - lo)
+        g = controller.value_to_gene(v, lo, hi, log)
         sel = slice(start, start + size) if idx is None else start + int(idx)
         out[sel] = g
     return out.astype(np.float32)
