@@ -13,6 +13,12 @@ pulses and seconds with both feet in the air (hops) per push speed, means over -
 
 --nudge D adds, in the same call, every single-gene step of ±D (genes are in [0, 1]) and ranks
 them by their worst speed's mean seconds up: which one gene, moved how far, rescues a fall.
+
+    python experiments/variants.py --genome results/champion.npz --nudge 0.08 --velocities 0.25 \\
+        --load-pct 150 --seconds 20
+
+--load-pct P puts P % of each variant's own body mass on its torso (as experiments/load.py does):
+which gene carries a heavier load.
 """
 
 from __future__ import annotations
@@ -32,6 +38,7 @@ from tangojax.cli import (  # noqa: E402
     add_walk_flags,
     any_float,
     fail,
+    nonneg_float,
     nonneg_int,
     positive_float,
     positive_int,
@@ -57,9 +64,10 @@ def nudge_rows(g0, d: float) -> tuple[list, list]:
     return nudges, rows
 
 
-def rank_nudges(g0, nudges, rows, up) -> list[dict]:
+def rank_nudges(g0, nudges, rows, up, mass_kg=None) -> list[dict]:
     """The nudges ranked by their worst speed's seconds up, then by the mean over speeds;
-    `up` (nudge, speed). Each: gene name, index, step, physical value from and to, seconds up."""
+    `up` (nudge, speed). Each: gene name, index, step, physical value from and to, seconds up,
+    and (with `mass_kg`, per nudge) the simulated body's mass with its load."""
     import numpy as np
 
     from tangojax import genome
@@ -71,7 +79,9 @@ def rank_nudges(g0, nudges, rows, up) -> list[dict]:
     return [{"gene": names[nudges[j][0]], "index": nudges[j][0], "step": nudges[j][1],
              "value": genome.physical_value(rows[j], nudges[j][0]),
              "from": genome.physical_value(g0, nudges[j][0]),
-             "seconds_up": up[j].tolist()} for j in order]  # fmt: skip
+             "seconds_up": up[j].tolist(),
+             **({} if mass_kg is None else {"loaded_mass_kg": float(mass_kg[j])})}
+            for j in order]  # fmt: skip
 
 
 def main(argv=None) -> int:
@@ -108,6 +118,13 @@ def main(argv=None) -> int:
         "speed's seconds up",
     )
     p.add_argument("--top", type=positive_int, default=15, help="ranked nudges to print (15)")
+    p.add_argument(
+        "--load-pct",
+        type=nonneg_float,
+        default=0.0,
+        metavar="P",
+        help="extra torso load, %% of each variant's own body mass (default 0)",
+    )
     add_walk_flags(p)
     p.add_argument("--json", action="store_true", help="last line: one JSON object")
     args = p.parse_args(argv)  # fmt: skip
@@ -136,19 +153,27 @@ def main(argv=None) -> int:
     import jax
     import jax.numpy as jnp
 
-    from tangojax import sim
+    from tangojax import body, sim
 
     n, s, k = len(rows), len(args.velocities), args.trials
     run = sim.make_batched_rollout(sim.SimConfig(seconds=args.seconds, **settings))
     genes = jnp.repeat(jnp.asarray(np.stack(rows)), s * k, axis=0)  # (variant, speed, trial)
     v = jnp.tile(jnp.repeat(jnp.asarray(args.velocities, jnp.float32), k), n)
     keys = jax.random.split(jax.random.PRNGKey(args.seed), n * s * k)
-    res, _ = jax.device_get(run(jax.vmap(sim.scenario)(genes, keys, v)))
+    mass_kg = jax.vmap(lambda g: body.from_genes(g[: body.NUM_GENES]).total_mass_kg())(genes)
+    load_kg = mass_kg * (args.load_pct / 100.0)  # each variant's own body: genes move masses
+    scenarios = jax.vmap(sim.scenario, in_axes=(0, 0, 0, None, None, 0))
+    res, _ = jax.device_get(run(scenarios(genes, keys, v, 0.0, 0.0, load_kg)))
     up = res.seconds_walked.reshape(n, s, k).mean(axis=2)
     steps = (res.steps_forward + res.steps_backward).reshape(n, s, k).mean(axis=2)
     fires = res.reflex_fires.sum(axis=-1).reshape(n, s, k).mean(axis=2)
     in_air = res.flight_s.reshape(n, s, k).mean(axis=2)
+    loaded_kg = res.body_mass_kg.reshape(n, s * k).mean(axis=1)  # as simulated, load included
     print(genome.describe(settings))
+    if args.load_pct:
+        print(
+            f"torso load {args.load_pct:g} % of the body mass ({float(load_kg[0]):.1f} kg as given)"
+        )
     print("push m/s: " + " ".join(f"{x:+.2f}" for x in args.velocities))
     report = []
     for i, label in enumerate(labels):
@@ -158,8 +183,10 @@ def main(argv=None) -> int:
               f"  flight {' '.join(f'{x:5.2f}' for x in in_air[i])}")  # fmt: skip
         report.append({"set": label, "seconds_up": up[i].tolist(), "steps": steps[i].tolist(),
                        "reflex_pulses": fires[i].tolist(),
-                       "flight_s": in_air[i].tolist()})  # fmt: skip
-    ranked = rank_nudges(rows[0], nudges, rows[len(labels) :], up[len(labels) :])
+                       "flight_s": in_air[i].tolist(),
+                       "loaded_mass_kg": float(loaded_kg[i])})  # fmt: skip
+    m = len(labels)
+    ranked = rank_nudges(rows[0], nudges, rows[m:], up[m:], loaded_kg[m:])
     if ranked:
         print(f"single-gene nudges of ±{args.nudge:g}, best {min(args.top, len(ranked))} of "
               f"{len(ranked)} by the worst speed (as given: {up[0].min():.2f} s)")  # fmt: skip
@@ -174,6 +201,7 @@ def main(argv=None) -> int:
                     "velocities": args.velocities,
                     "seconds": args.seconds,
                     "seed": args.seed,
+                    "load_pct": args.load_pct,
                     **dataclasses.asdict(settings["wiring"]),
                     "max_flight_s": settings["max_flight_s"],
                     "variants": report,

@@ -4,8 +4,14 @@
 
 A row every --every seconds until the fall. Columns: time s, hip x m, torso pitch rad, hip and
 knee angles of each leg (rad; hip + = thigh forward, knee + = flexed), foot forces N, tanh of
-the winner neurons (+1 = stance), FWD and BWD pulse neuron states, tanh of the COM neurons and
-the push force N. For reading why a genome falls (results/EVOLUTION.md).
+the winner neurons (+1 = stance), FWD and BWD pulse neuron states, tanh of the COM neurons, the
+push force N, and the applied knee and ankle torques N·m of each leg (a motor caps at 100 N·m
+per unit activation: controller.T_SCALE_NM). For reading why a genome falls
+(results/EVOLUTION.md).
+
+    python experiments/walk_trace.py --genome results/champion.npz --velocity 0.25 --load-pct 130
+
+--load-pct P puts P % of the body's own mass on the torso, as experiments/load.py does.
 """
 
 from __future__ import annotations
@@ -22,13 +28,14 @@ from tangojax.cli import (  # noqa: E402
     Parser,
     add_walk_flags,
     fail,
+    nonneg_float,
     positive_float,
     walk_flags,
 )
 
 PROG = "walk_trace.py"
 HEADER = ("   t      x  pitch  hipL  knL  hipR  knR |  F_L  F_R | winL winR |"
-          "  fwdL  fwdR  bwdL  bwdR | comL comR |  push")  # fmt: skip
+          "  fwdL  fwdR  bwdL  bwdR | comL comR |  push |  tkL  tkR  taL  taR")  # fmt: skip
 
 
 def main(argv=None) -> int:
@@ -42,6 +49,8 @@ def main(argv=None) -> int:
                    help="push law (walk.py --push)")  # fmt: skip
     p.add_argument("--set", metavar="NAME[i]=V,...", default=None,
                    help="change genes first, physical values (as variants.py --set)")  # fmt: skip
+    p.add_argument("--load-pct", type=nonneg_float, default=0.0, metavar="P",
+                   help="extra torso load, %% of the body's own mass (default 0)")  # fmt: skip
     add_walk_flags(p)
     args = p.parse_args(argv)
     import jax
@@ -62,9 +71,12 @@ def main(argv=None) -> int:
             fail(PROG, f"argument --set: {e}")
     cfg = sim.SimConfig(seconds=args.seconds, record_every=1,
                         push_one_sided=args.push == "one-sided", **settings)  # fmt: skip
-    sc = sim.scenario(genes, jax.random.PRNGKey(args.seed), args.velocity)
+    load_kg = float(body.from_genes(genes[: body.NUM_GENES]).total_mass_kg()) * args.load_pct / 100
+    sc = sim.scenario(genes, jax.random.PRNGKey(args.seed), args.velocity, load_kg=load_kg)
     res, tr = jax.device_get(jax.jit(lambda s: sim.rollout(body.base_model(), s, cfg))(sc))
-    q, y, ff = tr.qpos, tr.neurons, tr.foot_force_n
+    q, y, ff, tau = tr.qpos, tr.neurons, tr.foot_force_n, tr.torque_nm  # tau: hip/knee/ankle L, R
+    if args.load_pct:
+        print(f"torso load {args.load_pct:g} % of the body mass ({load_kg:.1f} kg)")
     every = max(1, round(args.every / body.TIMESTEP_S))
     print(HEADER)
     for i in range(every - 1, len(q), every):
@@ -73,7 +85,8 @@ def main(argv=None) -> int:
               f"{np.tanh(y[i, 0, C.WIN]):4.1f} {np.tanh(y[i, 1, C.WIN]):4.1f} | "
               f"{y[i, 0, C.FWD]:5.2f} {y[i, 1, C.FWD]:5.2f} {y[i, 0, C.BWD]:5.2f} "
               f"{y[i, 1, C.BWD]:5.2f} | {np.tanh(y[i, 0, C.COM]):4.2f} "
-              f"{np.tanh(y[i, 1, C.COM]):4.2f} | {tr.push_force_n[i]:5.1f}")  # fmt: skip
+              f"{np.tanh(y[i, 1, C.COM]):4.2f} | {tr.push_force_n[i]:5.1f} | {tau[i, 1]:4.0f} "
+              f"{tau[i, 4]:4.0f} {tau[i, 2]:4.0f} {tau[i, 5]:4.0f}")  # fmt: skip
         if not tr.alive[i]:
             break
     state = f"fell after {float(res.seconds_walked):.2f} s" if res.fell else "stayed up"

@@ -40,13 +40,22 @@ def test_walk_json_is_equation_2(capsys):
     assert "reflex pulses" in lines[3]
 
 
-def test_trace_rows_until_the_end(capsys):
-    assert walk_trace.main(WALK + ["--every", "0.1"]) == 0
+def test_trace_rows_until_the_end_carrying_a_load(capsys):
+    import _common
+
+    from tangojax import genome
+
+    assert walk_trace.main(WALK + ["--every", "0.1", "--load-pct", "50"]) == 0
     lines = capsys.readouterr().out.strip().splitlines()
-    assert lines[0] == walk_trace.HEADER.strip()
-    rows = [r.split() for r in lines[1:-1]]
+    mass_kg = _common.body_mass_kg(genome.handset())
+    assert lines[0] == f"torso load 50 % of the body mass ({0.5 * mass_kg:.1f} kg)"
+    assert lines[1].strip() == walk_trace.HEADER.strip()
+    rows = [r.replace("|", " ").split() for r in lines[2:-1]]
     assert [float(r[0]) for r in rows] == pytest.approx([0.1, 0.2, 0.3, 0.4, 0.5])
-    assert all(float(r[-1]) >= 0 for r in rows)  # forward target: the push never pulls
+    assert all(float(r[-5]) >= 0 for r in rows)  # forward target: the push never pulls
+    for r in rows[1:]:  # standing on both feet: they carry the loaded weight (±10 %)
+        assert float(r[7]) + float(r[8]) == pytest.approx(1.5 * mass_kg * 9.81, rel=0.1)
+    assert all(abs(float(x)) <= 100.0 for r in rows for x in r[-4:])  # motor caps, N·m
     assert lines[-1].startswith("stayed up; reflex pulses L ")
 
 
@@ -136,17 +145,26 @@ def test_genome_file_round_trips_readable_by_others_and_refuses_a_truncated_one(
 
 
 def test_variants_rows_nudges_and_bad_input(capsys):
+    import _common
     import numpy as np
 
     from tangojax import genome
 
     args = ["--set", "w_hip_torque=0.5", "--velocities", "0.2", "-0.2", "--seconds", "0.3"]
-    assert variants.main(args + ["--nudge", "0.05", "--json"]) == 0
+    assert variants.main(args + ["--nudge", "0.05", "--load-pct", "20", "--json"]) == 0
     out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert [v["set"] for v in out["variants"]] == ["(as given)", "w_hip_torque=0.5"]
-    for v in out["variants"]:  # 0.3 s: everyone still up
-        assert v["seconds_up"] == pytest.approx([0.3, 0.3])
     g0 = genome.handset()
+    mass_kg = _common.body_mass_kg(g0)
+    assert out["load_pct"] == 20
+    for v in out["variants"]:  # 0.3 s: everyone still up, carrying 20 % of its own mass
+        assert v["seconds_up"] == pytest.approx([0.3, 0.3])
+        assert v["loaded_mass_kg"] == pytest.approx(1.2 * mass_kg, rel=1e-5)
+    thigh = next(r for r in out["nudges"] if r["gene"] == "thigh_mass_kg" and r["step"] > 0)
+    heavier = np.array(g0)
+    heavier[thigh["index"]] += 0.05  # shank and foot masses scale with the thigh's
+    assert _common.body_mass_kg(heavier) > mass_kg + 2 * (thigh["value"] - thigh["from"])
+    assert thigh["loaded_mass_kg"] == pytest.approx(1.2 * _common.body_mass_kg(heavier), rel=1e-5)
     assert len(out["nudges"]) == int((g0 > 0).sum() + (g0 < 1).sum())  # one step at a bound
     assert {(r["index"], r["step"]) for r in out["nudges"]} >= {(0, 0.05), (0, -0.05)}
     slots = genome.gene_slots()
