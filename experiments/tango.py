@@ -29,6 +29,8 @@ try:
 except ImportError:  # running from a checkout without `pip install -e .`
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from tangojax.cli import wiring_value  # noqa: E402  (jax-free: bad flags still fail fast)
+
 PROG = "tango.py"
 
 # GAConfig field -> flag, so a refused resume names what the user typed.
@@ -58,6 +60,7 @@ EVAL_FLAGS = {
     "knee_pressure": "--knee-pressure",
     "knee_extend_rad_s": "--knee-extend-rad-s",
     "push_off_deadzone": "--push-off-deadzone",
+    "ankle_torque_nm": "--ankle-torque-nm",
     "max_flight_s": "--max-flight-s",
     "direction_score": "--direction-score",
     "min_speed_m_s": "--min-speed-m-s",
@@ -76,6 +79,7 @@ LATER_EVAL_DEFAULTS = {
     "eval.standing_trials": 0,
     "eval.max_load_pct": 0.0,
     "eval.push_off_deadzone": 0.0,
+    "eval.ankle_torque_nm": 100.0,
 }  # min/max_speed_m_s were EvalConfig fields from the start, so every checkpoint records them
 
 
@@ -186,17 +190,24 @@ def build_parser() -> argparse.ArgumentParser:
     )
     a(
         "--knee-extend-rad-s",
-        type=_float_in(0.0, 10.0, lo_open=True),
+        type=wiring_value("knee_extend_rad_s"),
         default=None,
         help="biped: top knee extension speed in rad/s per unit activation, (0, 10] (default 10; "
         "controller.Wiring)",
     )
     a(
         "--push-off-deadzone",
-        type=_float_in(0.0, 1.0, hi_open=True),
+        type=wiring_value("push_off_deadzone"),
         default=None,
         help="biped: the (j) ankle push-off reads the COM output beyond ± this only, [0, 1) "
         "(default 0, the paper; controller.Wiring)",
+    )
+    a(
+        "--ankle-torque-nm",
+        type=wiring_value("ankle_torque_nm"),
+        default=None,
+        help="biped: the ankle motor's top torque in N·m per unit activation, (0, 1000] "
+        "(default 100; controller.Wiring)",
     )
     a(
         "--max-flight-s",

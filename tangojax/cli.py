@@ -6,6 +6,8 @@ import argparse
 import math
 import sys
 
+from tangojax import limits
+
 
 class Parser(argparse.ArgumentParser):
     """argparse that prints ONE line (no usage block) and exits 2 on bad input."""
@@ -42,10 +44,16 @@ positive_int = _number(int, lambda v: v > 0, "a whole number > 0")
 nonneg_int = _number(int, lambda v: v >= 0, "a whole number ≥ 0")
 
 
+def wiring_value(name: str):
+    """argparse type of the controller.Wiring field `name`, within its `limits` range."""
+    return _number(float, lambda v: limits.ok(name, v), f"in {limits.text(name)}")
+
+
 def add_walk_flags(p: argparse.ArgumentParser) -> None:
-    """--knee-pressure / --knee-extend-rad-s / --push-off-deadzone / --max-flight-s: override
-    the walk settings that a genome file records (controller.Wiring and the hop limit; tango.py
-    writes them into champion.npz). `walk_flags(args)` collects them for `genome.walk_settings`."""
+    """--knee-pressure / --knee-extend-rad-s / --push-off-deadzone / --ankle-torque-nm /
+    --max-flight-s: override the walk settings that a genome file records (controller.Wiring
+    and the hop limit; tango.py writes them into champion.npz). `walk_flags(args)` collects
+    them for `genome.walk_settings`."""
     p.add_argument(
         "--knee-pressure",
         choices=("always", "stance"),
@@ -53,12 +61,15 @@ def add_walk_flags(p: argparse.ArgumentParser) -> None:
         help="(h) foot pressure straightens every knee (always) or the stance knee "
         "only (default: as the genome file records, else always)",
     )
-    p.add_argument("--knee-extend-rad-s", type=_number(float, lambda v: 0 < v <= 10, "in (0, 10]"),
-                   default=None, help="top knee extension speed, rad/s per unit activation "
+    p.add_argument("--knee-extend-rad-s", type=wiring_value("knee_extend_rad_s"), default=None,
+                   help="top knee extension speed, rad/s per unit activation "
                    "(default: as the genome file records, else 10)")  # fmt: skip
-    p.add_argument("--push-off-deadzone", type=_number(float, lambda v: 0 <= v < 1, "in [0, 1)"),
-                   default=None, help="(j) ankle push-off reads the COM output beyond ± this "
+    p.add_argument("--push-off-deadzone", type=wiring_value("push_off_deadzone"), default=None,
+                   help="(j) ankle push-off reads the COM output beyond ± this "
                    "only (default: as the genome file records, else 0)")  # fmt: skip
+    p.add_argument("--ankle-torque-nm", type=wiring_value("ankle_torque_nm"), default=None,
+                   help="the ankle motor's top torque, N·m per unit activation (default: as "
+                   "the genome file records, else 100)")  # fmt: skip
     p.add_argument("--max-flight-s", type=positive_float, default=None,
                    help="a walk ends as a fall when both feet stay in the air longer than this "
                    "(s; default: as the genome file records, else no limit)")  # fmt: skip

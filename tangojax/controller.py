@@ -29,7 +29,7 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
-from tangojax import ctrnn
+from tangojax import ctrnn, limits
 from tangojax.body import Sensors
 
 # --- Neurons (per leg; the state is (2 legs, N_PER_LEG)) ---------------------------------------
@@ -66,7 +66,7 @@ CHARGE_MAX_S = 1e3  # recharge counter saturates here (init_state starts fully c
 
 @dataclasses.dataclass(frozen=True)
 class Wiring:
-    """Static variants of the knee's wiring (hashable; changing them recompiles). The defaults
+    """Static variants of the wiring (hashable; changing them recompiles). The defaults
     are Fig. 2 as read first; results/EVOLUTION.md (session 3) has the measurements behind the
     others."""
 
@@ -81,6 +81,10 @@ class Wiring:
     # 0 drives the ankle from the smallest COM signal; the slow lean of a body standing still
     # then feeds the ankle, which tips it further (results/EVOLUTION.md, sessions 5 and 7).
     push_off_deadzone: float = 0.0
+    # the ankle motor's top torque per unit activation (N·m; the paper gives none). Torque is
+    # also the ankle's spring (T·g·|w_i| N·m/rad), so a genome evolved at one scale walks
+    # differently at another. Carrying 110 % of its mass, G4's champion needs 96 of 100 (session 9).
+    ankle_torque_nm: float = T_SCALE_NM[2]
 
     def validate(self) -> None:
         """Raise ValueError naming the offending field."""
@@ -88,11 +92,10 @@ class Wiring:
             raise ValueError(
                 f"knee_pressure must be 'always' or 'stance', got {self.knee_pressure!r}"
             )
-        if not 0 < self.knee_extend_rad_s <= V_SCALE_RAD_S[1]:
-            raise ValueError(f"knee_extend_rad_s must be in (0, {V_SCALE_RAD_S[1]:g}], got "
-                             f"{self.knee_extend_rad_s!r}")  # fmt: skip
-        if not 0 <= self.push_off_deadzone < 1:  # COM's output is a tanh, in (−1, 1)
-            raise ValueError(f"push_off_deadzone must be in [0, 1), got {self.push_off_deadzone!r}")
+        for name in limits.WIRING_RANGES:
+            v = getattr(self, name)
+            if not limits.ok(name, v):
+                raise ValueError(f"{name} must be in {limits.text(name)}, got {v!r}")
 
 
 PAPER = Wiring()
@@ -217,7 +220,8 @@ def commands(params: ControllerParams, state: ControllerState, wiring: Wiring = 
     if wiring.knee_extend_rad_s != V_SCALE_RAD_S[1]:  # knee + = flexed: extension is v < 0
         knee = v[:, 1]
         v = v.at[:, 1].set(jnp.where(knee < 0, velocity[:, 1] * wiring.knee_extend_rad_s, knee))
-    return Commands(v_desired_rad_s=v, max_torque_nm=jnp.asarray(T_SCALE_NM) * torque)
+    t_scale = jnp.asarray((*T_SCALE_NM[:2], wiring.ankle_torque_nm), jnp.float32)
+    return Commands(v_desired_rad_s=v, max_torque_nm=t_scale * torque)
 
 
 def _drive(

@@ -1,6 +1,8 @@
 """Controller of §4/§4.1: genes, winner-take-all, gating, stepping reflex, knee, and the hand-set
 genome keeping the nominal body upright on MJX."""
 
+import re
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -249,6 +251,51 @@ def test_push_off_deadzone_silences_a_small_com_and_shifts_a_large_one():
         controller.Wiring(push_off_deadzone=1.0).validate()
 
 
+def test_ankle_torque_scale_moves_the_ankle_cap_only():
+    """Wiring(ankle_torque_nm=T): the ankle's top torque is T·|activation| instead of 100·|a|;
+    hip and knee, and every desired velocity, stay as they were."""
+    st = controller.init_state(jax.random.PRNGKey(0))
+    st = st.replace(y=st.y.at[:, C.AV].set(jnp.asarray([0.4, -1.5])))  # one linear, one saturated
+    paper = controller.commands(P, st)
+    strong = controller.commands(P, st, controller.Wiring(ankle_torque_nm=250.0))
+    a_av = np.tanh(np.asarray(P.gain[C.AV]) * np.array([0.4, -1.5]))
+    np.testing.assert_allclose(np.asarray(paper.max_torque_nm[:, 2]), 100 * np.abs(a_av), rtol=1e-5)
+    np.testing.assert_allclose(np.asarray(strong.max_torque_nm[:, 2]), 250 * np.abs(a_av),
+                               rtol=1e-5)  # fmt: skip
+    np.testing.assert_array_equal(strong.max_torque_nm[:, :2], paper.max_torque_nm[:, :2])
+    np.testing.assert_array_equal(strong.v_desired_rad_s, paper.v_desired_rad_s)
+    for bad in (0.0, 1001.0):
+        with pytest.raises(ValueError, match="ankle_torque_nm"):
+            controller.Wiring(ankle_torque_nm=bad).validate()
+
+
+def test_wiring_ranges_are_one_table_for_the_validator_and_the_flags():
+    """limits.WIRING_RANGES decides for Wiring.validate and cli.wiring_value (walk.py & co.,
+    tango.py) alike, at both ends of every range."""
+    import argparse
+    import dataclasses
+
+    from tangojax import cli, limits
+
+    assert limits.WIRING_RANGES["knee_extend_rad_s"][1] == C.V_SCALE_RAD_S[1]
+    assert set(limits.WIRING_RANGES) <= {f.name for f in dataclasses.fields(controller.Wiring)}
+    for name, (lo, hi, lo_open, hi_open) in limits.WIRING_RANGES.items():
+        parse = cli.wiring_value(name)
+        cases = ((lo, not lo_open), (hi, not hi_open), ((lo + hi) / 2, True), (hi + 1, False),
+                 (lo - 1, False), (float("nan"), False))  # fmt: skip
+        for v, good in cases:
+            w = controller.Wiring(**{name: v})
+            if good:
+                assert parse(repr(v)) == v
+                w.validate()
+            else:
+                why = limits.text(name) if v == v else "not finite"  # nan: its own message
+                with pytest.raises(argparse.ArgumentTypeError, match=re.escape(why)):
+                    parse(repr(v))
+                with pytest.raises(ValueError, match=name):
+                    w.validate()
+
+
 def test_wiring_is_read_from_genome_metadata_and_validated():
     from tangojax import genome
 
@@ -265,6 +312,10 @@ def test_wiring_is_read_from_genome_metadata_and_validated():
     assert settings == {"wiring": controller.Wiring("stance", 1.0), "max_flight_s": 0.1}
     dead = controller.Wiring(push_off_deadzone=0.1)
     assert genome.wiring({"eval_push_off_deadzone": 0.1}) == dead
+    assert genome.wiring({"eval_ankle_torque_nm": 250.0}).ankle_torque_nm == 250.0
+    assert "ankle torque 250 N·m" in genome.describe(
+        genome.walk_settings({}, ankle_torque_nm=250.0)
+    )
     assert genome.wiring(meta, push_off_deadzone=0.2).push_off_deadzone == 0.2
     for bad in ({"eval_knee_pressure": "swing"}, {"eval_knee_extend_rad_s": 0.0}):
         with pytest.raises(ValueError, match="knee_"):

@@ -144,6 +144,8 @@ def tango():
         (["--knee-extend-rad-s", "0"], "--knee-extend-rad-s"),
         (["--knee-extend-rad-s", "11"], "--knee-extend-rad-s"),
         (["--push-off-deadzone", "1"], "--push-off-deadzone"),
+        (["--ankle-torque-nm", "0"], "--ankle-torque-nm"),
+        (["--ankle-torque-nm", "1001"], "--ankle-torque-nm"),
         (["--mutation-prob", "0"], "--mutation-prob"),
         (["--max-flight-s", "0"], "--max-flight-s"),
         (["--max-flight-s", "0.05"], "--max-flight-s"),  # sphere has no walks
