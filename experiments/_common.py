@@ -188,7 +188,7 @@ def body_params(genes, load_kg: float = 0.0) -> body.BodyParams:
 
 def body_mass_kg(genes) -> float:
     """Total mass of the unloaded body."""
-    return float(body_params(genes).total_mass_kg())
+    return float(sim.body_mass_kg(genes))
 
 
 def contact_mask(foot_force_n: np.ndarray, weight_n: float) -> np.ndarray:

@@ -35,10 +35,10 @@ except ImportError:  # running from a checkout without `pip install -e .`
 
 from tangojax.cli import (  # noqa: E402
     Parser,
+    add_load_flag,
     add_walk_flags,
     any_float,
     fail,
-    nonneg_float,
     nonneg_int,
     positive_float,
     positive_int,
@@ -118,13 +118,7 @@ def main(argv=None) -> int:
         "speed's seconds up",
     )
     p.add_argument("--top", type=positive_int, default=15, help="ranked nudges to print (15)")
-    p.add_argument(
-        "--load-pct",
-        type=nonneg_float,
-        default=0.0,
-        metavar="P",
-        help="extra torso load, %% of each variant's own body mass (default 0)",
-    )
+    add_load_flag(p)
     add_walk_flags(p)
     p.add_argument("--json", action="store_true", help="last line: one JSON object")
     args = p.parse_args(argv)  # fmt: skip
@@ -153,15 +147,14 @@ def main(argv=None) -> int:
     import jax
     import jax.numpy as jnp
 
-    from tangojax import body, sim
+    from tangojax import sim
 
     n, s, k = len(rows), len(args.velocities), args.trials
     run = sim.make_batched_rollout(sim.SimConfig(seconds=args.seconds, **settings))
     genes = jnp.repeat(jnp.asarray(np.stack(rows)), s * k, axis=0)  # (variant, speed, trial)
     v = jnp.tile(jnp.repeat(jnp.asarray(args.velocities, jnp.float32), k), n)
     keys = jax.random.split(jax.random.PRNGKey(args.seed), n * s * k)
-    mass_kg = jax.vmap(lambda g: body.from_genes(g[: body.NUM_GENES]).total_mass_kg())(genes)
-    load_kg = mass_kg * (args.load_pct / 100.0)  # each variant's own body: genes move masses
+    load_kg = jax.vmap(sim.load_kg, (0, None))(genes, args.load_pct)  # each variant's own body
     scenarios = jax.vmap(sim.scenario, in_axes=(0, 0, 0, None, None, 0))
     res, _ = jax.device_get(run(scenarios(genes, keys, v, 0.0, 0.0, load_kg)))
     up = res.seconds_walked.reshape(n, s, k).mean(axis=2)

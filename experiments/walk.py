@@ -13,6 +13,7 @@ import time
 
 from tangojax.cli import (
     Parser,
+    add_load_flag,
     add_walk_flags,
     any_float,
     fail,
@@ -44,12 +45,7 @@ def parse(argv):
         default=0.0,
         help="e of equations (3) and (4) as a fraction (0.1 = 10 %%)",
     )
-    p.add_argument(
-        "--load",
-        type=nonneg_float,
-        default=0.0,
-        help="extra torso load in %% of the body's mass (§5.3)",
-    )
+    add_load_flag(p)
     p.add_argument(
         "--push",
         choices=("one-sided", "two-sided"),
@@ -66,13 +62,11 @@ def walk(genes, velocity, seconds, seed=0, noise=0.0, load_pct=0.0, one_sided=Tr
     """Run one pushed walk (`settings`: `genome.walk_settings(...)`, default the paper's wiring
     and no hop limit); returns a dict of its numbers."""
     import jax
-    import jax.numpy as jnp
 
     from tangojax import body, fitness, genome, sim
 
     settings = genome.walk_settings({}) if settings is None else settings
-    params = body.from_genes(jnp.asarray(genes[: body.NUM_GENES]))
-    load_kg = float(params.total_mass_kg()) * load_pct / 100.0
+    load_kg = float(sim.load_kg(genes, load_pct))
     cfg = sim.SimConfig(seconds=seconds, push_one_sided=one_sided, **settings)
     sc = sim.scenario(genes, jax.random.PRNGKey(seed), velocity, noise, noise, load_kg, seconds)
     run = jax.jit(lambda s: sim.rollout(body.base_model(), s, cfg)[0])
@@ -120,7 +114,7 @@ def main(argv=None):
         fail("walk.py", f"--genome: its recorded walk settings are invalid: {exc}")
     t0 = time.time()
     one_sided = args.push == "one-sided"
-    out = walk(genes, args.velocity, args.seconds, args.seed, args.noise, args.load, one_sided,
+    out = walk(genes, args.velocity, args.seconds, args.seed, args.noise, args.load_pct, one_sided,
                settings)  # fmt: skip
     wall = time.time() - t0
     state = "FELL" if out["fell"] else "stayed up"
@@ -128,7 +122,7 @@ def main(argv=None):
     print(
         f"genome {args.genome} ({src}), pushed at {args.velocity:+.2f} m/s "
         f"for {args.seconds:g} s ({args.push} push), noise {100 * args.noise:g} %, "
-        f"load {args.load:g} %, {genome.describe(settings)}"
+        f"load {args.load_pct:g} %, {genome.describe(settings)}"
     )
     print(
         f"  {state} after {out['seconds_walked']:.2f} s; walked {out['distance_m']:+.2f} m at "

@@ -26,9 +26,9 @@ except ImportError:  # running from a checkout without `pip install -e .`
 
 from tangojax.cli import (  # noqa: E402
     Parser,
+    add_load_flag,
     add_walk_flags,
     fail,
-    nonneg_float,
     positive_float,
     walk_flags,
 )
@@ -49,8 +49,7 @@ def main(argv=None) -> int:
                    help="push law (walk.py --push)")  # fmt: skip
     p.add_argument("--set", metavar="NAME[i]=V,...", default=None,
                    help="change genes first, physical values (as variants.py --set)")  # fmt: skip
-    p.add_argument("--load-pct", type=nonneg_float, default=0.0, metavar="P",
-                   help="extra torso load, %% of the body's own mass (default 0)")  # fmt: skip
+    add_load_flag(p)
     add_walk_flags(p)
     args = p.parse_args(argv)
     import jax
@@ -71,7 +70,7 @@ def main(argv=None) -> int:
             fail(PROG, f"argument --set: {e}")
     cfg = sim.SimConfig(seconds=args.seconds, record_every=1,
                         push_one_sided=args.push == "one-sided", **settings)  # fmt: skip
-    load_kg = float(body.from_genes(genes[: body.NUM_GENES]).total_mass_kg()) * args.load_pct / 100
+    load_kg = float(sim.load_kg(genes, args.load_pct))
     sc = sim.scenario(genes, jax.random.PRNGKey(args.seed), args.velocity, load_kg=load_kg)
     res, tr = jax.device_get(jax.jit(lambda s: sim.rollout(body.base_model(), s, cfg))(sc))
     q, y, ff, tau = tr.qpos, tr.neurons, tr.foot_force_n, tr.torque_nm  # tau: hip/knee/ankle L, R

@@ -49,6 +49,14 @@ def wiring_value(name: str):
     return _number(float, lambda v: limits.ok(name, v), f"in {limits.text(name)}")
 
 
+def add_load_flag(p: argparse.ArgumentParser) -> None:
+    """--load-pct P (alias --load): an extra torso load of P % of the body's own mass (§5.3),
+    as `sim.load_kg`; parsed into `args.load_pct`."""
+    p.add_argument("--load-pct", "--load", dest="load_pct", type=nonneg_float, default=0.0,
+                   metavar="P", help="extra torso load, %% of the body's own mass (§5.3; "
+                   "default 0)")  # fmt: skip
+
+
 def add_walk_flags(p: argparse.ArgumentParser) -> None:
     """--knee-pressure / --knee-extend-rad-s / --push-off-deadzone / --ankle-torque-nm /
     --max-flight-s: override the walk settings that a genome file records (controller.Wiring

@@ -146,7 +146,7 @@ def trial_scenarios(key: jax.Array, genomes: jax.Array, cfg: EvalConfig) -> sim.
     load_kg = full(0.0)
     if cfg.max_load_pct > 0:  # static: the paper's unloaded evaluation draws nothing
         frac = jax.random.uniform(k_load, (cfg.trials, 1), maxval=cfg.max_load_pct / 100)
-        mass_kg = jax.vmap(lambda g: body.from_genes(g[: body.NUM_GENES]).total_mass_kg())(genes)
+        mass_kg = jax.vmap(sim.body_mass_kg)(genes)
         load_kg = (mass_kg[:, None, None] * jnp.broadcast_to(frac, (cfg.trials, 2))).reshape(-1)
     return sim.Scenario(
         genes=flat_genes,

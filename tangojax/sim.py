@@ -71,6 +71,16 @@ class Scenario:
     duration_s: jax.Array  # () stop accumulating after this (≤ SimConfig.seconds)
 
 
+def body_mass_kg(genes) -> jax.Array:
+    """Unloaded total mass (kg) of the body that a genome (NUM_GENES,) describes; vmappable."""
+    return body.from_genes(jnp.asarray(genes)[: body.NUM_GENES]).total_mass_kg()
+
+
+def load_kg(genes, load_pct) -> jax.Array:
+    """§5.3's extra torso load (kg): `load_pct` % of the genome's own unloaded body mass."""
+    return body_mass_kg(genes) * (jnp.asarray(load_pct, jnp.float32) / 100.0)
+
+
 def scenario(genes, key, target_velocity_m_s, internal_noise=0.0, external_noise=0.0,
              load_kg=0.0, duration_s=jnp.inf) -> Scenario:  # fmt: skip
     """A Scenario with float32 leaves (so batches never mix weak types)."""
