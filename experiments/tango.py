@@ -29,7 +29,8 @@ try:
 except ImportError:  # running from a checkout without `pip install -e .`
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from tangojax.cli import wiring_value  # noqa: E402  (jax-free: bad flags still fail fast)
+from tangojax import limits  # noqa: E402  (jax-free: bad flags still fail fast)
+from tangojax.cli import wiring_value  # noqa: E402
 
 PROG = "tango.py"
 
@@ -192,22 +193,22 @@ def build_parser() -> argparse.ArgumentParser:
         "--knee-extend-rad-s",
         type=wiring_value("knee_extend_rad_s"),
         default=None,
-        help="biped: top knee extension speed in rad/s per unit activation, (0, 10] (default 10; "
-        "controller.Wiring)",
+        help="biped: top knee extension speed in rad/s per unit activation, "
+        f"{limits.text('knee_extend_rad_s')} (default 10; controller.Wiring)",
     )
     a(
         "--push-off-deadzone",
         type=wiring_value("push_off_deadzone"),
         default=None,
-        help="biped: the (j) ankle push-off reads the COM output beyond ± this only, [0, 1) "
-        "(default 0, the paper; controller.Wiring)",
+        help="biped: the (j) ankle push-off reads the COM output beyond ± this only, "
+        f"{limits.text('push_off_deadzone')} (default 0, the paper; controller.Wiring)",
     )
     a(
         "--ankle-torque-nm",
         type=wiring_value("ankle_torque_nm"),
         default=None,
-        help="biped: the ankle motor's top torque in N·m per unit activation, (0, 1000] "
-        "(default 100; controller.Wiring)",
+        help="biped: the ankle motor's top torque in N·m per unit activation, "
+        f"{limits.text('ankle_torque_nm')} (default 100; controller.Wiring)",
     )
     a(
         "--max-flight-s",

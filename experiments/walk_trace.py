@@ -6,8 +6,8 @@ A row every --every seconds until the fall. Columns: time s, hip x m, torso pitc
 knee angles of each leg (rad; hip + = thigh forward, knee + = flexed), foot forces N, tanh of
 the winner neurons (+1 = stance), FWD and BWD pulse neuron states, tanh of the COM neurons, the
 push force N, and the applied knee and ankle torques N·m of each leg (a motor caps at 100 N·m
-per unit activation: controller.T_SCALE_NM). For reading why a genome falls
-(results/EVOLUTION.md).
+per unit activation, controller.T_SCALE_NM; the ankle's at --ankle-torque-nm). For reading why
+a genome falls (results/EVOLUTION.md).
 
     python experiments/walk_trace.py --genome results/champion.npz --velocity 0.25 --load-pct 130
 
