@@ -150,7 +150,8 @@ def test_variants_rows_nudges_and_bad_input(capsys):
 
     from tangojax import genome
 
-    args = ["--set", "w_hip_torque=0.5", "--velocities", "0.2", "-0.2", "--seconds", "0.3"]
+    # one speed: 109 walks fit one CPU sub-batch (sim.CPU_WALK_CHUNK), so one rollout compile
+    args = ["--set", "w_hip_torque=0.5", "--velocities", "-0.2", "--seconds", "0.3"]
     assert variants.main(args + ["--nudge", "0.05", "--load-pct", "20", "--json"]) == 0
     out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert [v["set"] for v in out["variants"]] == ["(as given)", "w_hip_torque=0.5"]
@@ -158,7 +159,7 @@ def test_variants_rows_nudges_and_bad_input(capsys):
     mass_kg = _common.body_mass_kg(g0)
     assert out["load_pct"] == 20
     for v in out["variants"]:  # 0.3 s: everyone still up, carrying 20 % of its own mass
-        assert v["seconds_up"] == pytest.approx([0.3, 0.3])
+        assert v["seconds_up"] == pytest.approx([0.3])
         assert v["loaded_mass_kg"] == pytest.approx(1.2 * mass_kg, rel=1e-5)
     thigh = next(r for r in out["nudges"] if r["gene"] == "thigh_mass_kg" and r["step"] > 0)
     heavier = np.array(g0)
@@ -176,7 +177,7 @@ def test_variants_rows_nudges_and_bad_input(capsys):
         assert r["value"] == pytest.approx(genome.physical_value(moved, r["index"]), rel=1e-5)
         lo, hi = slots[r["gene"].split("[")[0]][2:4]
         assert min(lo, hi) <= r["value"] <= max(lo, hi)
-        assert r["seconds_up"] == pytest.approx([0.3, 0.3])
+        assert r["seconds_up"] == pytest.approx([0.3])
     for bad, flag in ((["--set", "w_knee=9"], "--set"), (["--nudge", "1"], "--nudge")):
         with pytest.raises(SystemExit) as e:
             variants.main(bad)
