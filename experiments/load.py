@@ -260,6 +260,8 @@ def main(argv=None):
 
     body_kg = C.body_mass_kg(genes)
     pct = np.linspace(0.0, args.max_load, args.walks)
+    # in float64, then float32: sim.load_kg's float32 product differs by ≤ 8e-6 kg, and that
+    # moves the chaotic loaded walks (torque over 60 m by up to 0.19 %)
     load_kg = (pct / 100.0 * body_kg).astype(np.float32)
     n = args.trials
     sc = load_scenarios(genes, load_kg, n, args.velocity, args.seed, cfg)

@@ -77,20 +77,20 @@ def main(argv=None) -> int:
     labels = args.labels or [r.name for r in args.runs]
     offsets = chain_offsets(data) if args.chain else [0] * len(data)
     colours = plt.get_cmap("tab10" if len(data) <= 10 else "tab20").colors
+    many = len(data) > 5  # then only "best" rows in the legend, so that it fits the figure
     fig, ax = plt.subplots(figsize=(9, 4))
     for i, (rows, label, off) in enumerate(zip(data, labels, offsets, strict=True)):
         g = [r["generation"] + off for r in rows]
         c = colours[i % len(colours)]
         ax.plot(g, [r["best_fitness"] for r in rows], color=c, label=f"{label} best")
-        # Many runs: one legend row each (best), so the legend still fits the figure.
-        mean_label = f"{label} mean" if len(data) <= 5 else None
+        mean_label = None if many else f"{label} mean"
         ax.plot(g, [r["mean_fitness"] for r in rows], "--", color=c, lw=0.8, label=mean_label)
         if args.chain and i:
             ax.axvline(g[0], color="grey", ls=":", lw=0.8)
     ax.set_xlabel("generation (stages end to end)" if args.chain else "generation")
     ax.set_ylabel("fitness, eq. (2) (higher is better)")
     ax.grid(alpha=0.3)
-    if len(data) > 5:
+    if many:
         ax.plot([], [], "--", color="grey", lw=0.8, label="dashed: population mean")
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     fig.tight_layout()

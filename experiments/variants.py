@@ -64,10 +64,10 @@ def nudge_rows(g0, d: float) -> tuple[list, list]:
     return nudges, rows
 
 
-def rank_nudges(g0, nudges, rows, up, mass_kg=None) -> list[dict]:
+def rank_nudges(g0, nudges, rows, up, mass_kg) -> list[dict]:
     """The nudges ranked by their worst speed's seconds up, then by the mean over speeds;
     `up` (nudge, speed). Each: gene name, index, step, physical value from and to, seconds up,
-    and (with `mass_kg`, per nudge) the simulated body's mass with its load."""
+    and the simulated body's mass with its load (`mass_kg`, per nudge)."""
     import numpy as np
 
     from tangojax import genome
@@ -79,8 +79,7 @@ def rank_nudges(g0, nudges, rows, up, mass_kg=None) -> list[dict]:
     return [{"gene": names[nudges[j][0]], "index": nudges[j][0], "step": nudges[j][1],
              "value": genome.physical_value(rows[j], nudges[j][0]),
              "from": genome.physical_value(g0, nudges[j][0]),
-             "seconds_up": up[j].tolist(),
-             **({} if mass_kg is None else {"loaded_mass_kg": float(mass_kg[j])})}
+             "seconds_up": up[j].tolist(), "loaded_mass_kg": float(mass_kg[j])}
             for j in order]  # fmt: skip
 
 

@@ -83,7 +83,7 @@ class Wiring:
     push_off_deadzone: float = 0.0
     # the ankle motor's top torque per unit activation (N·m; the paper gives none). Torque is
     # also the ankle's spring (T·g·|w_i| N·m/rad), so a genome evolved at one scale walks
-    # differently at another. Carrying 110 % of its mass, G4's champion needs 96 of 100 (session 9).
+    # differently at another. Carrying 110 % of its mass, G4's ankle peaks at 95.7 N·m (session 9).
     ankle_torque_nm: float = T_SCALE_NM[2]
 
     def validate(self) -> None:

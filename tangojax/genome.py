@@ -99,11 +99,11 @@ def walk_settings(meta: dict, **overrides) -> dict:
 def describe(settings: dict) -> str:
     """One line for `walk_settings(...)`: knee wiring and hop limit."""
     w = settings["wiring"]
-    dead = f", push-off dead zone ±{w.push_off_deadzone:g}" if w.push_off_deadzone else ""
+    extra = f", push-off dead zone ±{w.push_off_deadzone:g}" if w.push_off_deadzone else ""
     if w.ankle_torque_nm != controller.PAPER.ankle_torque_nm:
-        dead += f", ankle torque {w.ankle_torque_nm:g} N·m"
-    return (f"knee pressure {w.knee_pressure}, knee extension {w.knee_extend_rad_s:g} rad/s{dead}, "
-            f"hop limit {settings['max_flight_s']:g} s")  # fmt: skip
+        extra += f", ankle torque {w.ankle_torque_nm:g} N·m"
+    return (f"knee pressure {w.knee_pressure}, knee extension {w.knee_extend_rad_s:g} rad/s"
+            f"{extra}, hop limit {settings['max_flight_s']:g} s")  # fmt: skip
 
 
 def gene_slots() -> dict:
