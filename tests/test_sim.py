@@ -106,13 +106,14 @@ def test_zero_noise_is_exactly_the_noiseless_rollout(base_model):
 
 
 def test_map_walks_matches_vmap(base_model):
-    """CPU sub-batching (lax.map, remainder included) gives the walks vmap gives. Not bit for bit:
-    XLA vectorises a batch of 1 (the remainder) differently, ~3e-7 relative on the torque sums."""
+    """CPU sub-batching (lax.map over 2 sub-batches of 3) gives the walks vmap gives. Not bit for
+    bit: XLA vectorises another batch size differently, ~3e-7 relative on the torque sums. The
+    remainder path is checked on a cheap function below (a third rollout compile costs ~25 s)."""
     cfg = sim.SimConfig(seconds=0.2)
-    keys = jax.random.split(jax.random.PRNGKey(5), 7)
-    jitter = 0.05 * np.random.default_rng(0).normal(size=(7, sim.NUM_GENES))
+    keys = jax.random.split(jax.random.PRNGKey(5), 6)
+    jitter = 0.05 * np.random.default_rng(0).normal(size=(6, sim.NUM_GENES))
     genes = np.clip(genome.handset() + jitter, 0, 1)
-    v = jnp.linspace(-0.3, 0.3, 7)
+    v = jnp.linspace(-0.3, 0.3, 6)
     sc = jax.vmap(sim.scenario)(jnp.asarray(genes), keys, v)
 
     def walk(s, m):
@@ -120,8 +121,24 @@ def test_map_walks_matches_vmap(base_model):
 
     a = jax.jit(lambda s, m: jax.vmap(walk, (0, None))(s, m))(sc, base_model)
     b = jax.jit(lambda s, m: sim.map_walks(walk, s, m, chunk=3))(sc, base_model)
+    assert float(jnp.ptp(a.distance_m)) > 1e-4  # the six walks differ, so a mix-up would show
     for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b), strict=True):
         np.testing.assert_allclose(np.asarray(x), np.asarray(y), rtol=1e-5, atol=1e-6)
+
+
+def test_map_walks_keeps_order_with_a_remainder():
+    """7 items in sub-batches of 3 (3 + 3 + a remainder of 1), extra arguments broadcast: each
+    output row is its own input's, in order."""
+    x = jnp.arange(7.0)
+    tree = {"a": x, "b": jnp.stack([x, -x], 1)}
+
+    def fn(s, w, c):
+        return s["a"] * w + c, s["b"].sum() + s["a"]
+
+    got = jax.jit(lambda t: sim.map_walks(fn, t, 2.0, 1.0, chunk=3))(tree)
+    np.testing.assert_array_equal(np.asarray(got[0]), 2.0 * np.arange(7) + 1.0)
+    np.testing.assert_array_equal(np.asarray(got[1]), np.arange(7.0))
+    assert sim.map_walks(fn, tree, 2.0, 1.0, chunk=8)[0].shape == (7,)  # n <= chunk: one vmap
 
 
 LARGE_BATCH = """
