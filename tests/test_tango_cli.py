@@ -103,6 +103,35 @@ def test_resume_equals_uninterrupted_run(runs):
     np.testing.assert_array_equal(sa.key, sb.key)
 
 
+CHUNK = ROOT / "experiments" / "gpu_chunk.sh"
+
+
+def test_gpu_chunk_packs_the_run_and_the_next_chunk_resumes_from_the_pack(runs, tmp_path):
+    """Chunk 1 (8 generations) is packed to one tarball; its folder is then deleted, as on a
+    fresh machine; chunk 2 unpacks it and resumes to 12: the metrics of 12 straight generations."""
+    run, pack = tmp_path / "m" / "r", tmp_path / "pack"
+    env = {**ENV, "PYTHON": sys.executable}
+
+    def chunk(*extra):
+        args = ["bash", CHUNK, run, "120", pack, "--", *TINY, "--out", run, *extra]
+        return subprocess.run(list(map(str, args)), env=env, capture_output=True, text=True,
+                              timeout=300)  # fmt: skip
+
+    r1 = chunk("--generations", 8)
+    assert r1.returncode == 0, r1.stdout + r1.stderr
+    assert (pack / "r.tgz").is_file() and not list(pack.glob(".*tmp"))
+    import shutil
+
+    shutil.rmtree(run)
+    r2 = chunk("--generations", 12, "--resume")
+    assert r2.returncode == 0, r2.stdout + r2.stderr
+    assert "resumed from generation 8" in r2.stdout
+    assert _metrics(run / "metrics.jsonl") == _metrics(runs["a"][0] / "metrics.jsonl")
+    bad = subprocess.run(["bash", str(CHUNK), str(run), "soon", str(pack), "--"], env=env,
+                         capture_output=True, text=True)  # fmt: skip
+    assert bad.returncode == 2 and "LIMIT_S" in bad.stderr
+
+
 def test_sigterm_finishes_the_chunk_saves_and_exits_zero(runs):
     out, (rc, stdout, stderr) = runs["c"]
     assert rc == 0, stderr
