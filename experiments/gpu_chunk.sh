@@ -3,9 +3,10 @@
 #
 #   experiments/gpu_chunk.sh RUN_DIR LIMIT_S PACK_DIR -- TANGO_ARGS...
 #
-# Unpacks PACK_DIR/<name>.tgz into RUN_DIR's parent if it is there (the run as the last chunk left
-# it), runs experiments/tango.py TANGO_ARGS under `timeout -s TERM LIMIT_S` (tango.py checkpoints
-# and exits cleanly on TERM), and packs RUN_DIR back into PACK_DIR/<name>.tgz: every 60 s while
+# Unpacks PACK_DIR/<name>.tgz into RUN_DIR's parent if RUN_DIR is not there yet (the run as the
+# last chunk left it; a RUN_DIR carried along is used as it is), runs experiments/tango.py
+# TANGO_ARGS under `timeout -s TERM LIMIT_S` (tango.py checkpoints and exits cleanly on TERM),
+# and packs RUN_DIR back into PACK_DIR/<name>.tgz: every 60 s while
 # it runs (so a machine taken back mid-chunk still leaves the last checkpoint) and once at the end.
 # Orbax checkpoints are folders many levels deep, which some copy-back paths drop; one tarball
 # is one plain file. PYTHON picks the interpreter (default python3). Example (the resume command
@@ -22,7 +23,7 @@ case $lim in '' | *[!0-9]*) echo "gpu_chunk.sh: LIMIT_S must be whole seconds, g
 name=$(basename "$run")
 parent=$(dirname "$run")
 mkdir -p "$parent" "$pack"
-[ -f "$pack/$name.tgz" ] && tar xzf "$pack/$name.tgz" -C "$parent"
+if [ ! -d "$run" ] && [ -f "$pack/$name.tgz" ]; then tar xzf "$pack/$name.tgz" -C "$parent" || exit 1; fi
 
 snapshot() {  # write to a temporary name, then rename: a kill never leaves half a tarball
   [ -d "$run" ] || return 0

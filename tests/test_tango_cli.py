@@ -3,6 +3,7 @@
 import importlib.util
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -120,8 +121,6 @@ def test_gpu_chunk_packs_the_run_and_the_next_chunk_resumes_from_the_pack(runs, 
     r1 = chunk("--generations", 8)
     assert r1.returncode == 0, r1.stdout + r1.stderr
     assert (pack / "r.tgz").is_file() and not list(pack.glob(".*tmp"))
-    import shutil
-
     shutil.rmtree(run)
     r2 = chunk("--generations", 12, "--resume")
     assert r2.returncode == 0, r2.stdout + r2.stderr
