@@ -133,9 +133,7 @@ def _float_in(lo: float, hi: float, lo_open: bool = False, hi_open: bool = False
             v = float(s)
         except ValueError:
             v = math.nan
-        above = v > lo if lo_open else v >= lo
-        ok = math.isfinite(v) and above and (v < hi if hi_open else v <= hi)
-        if not ok:
+        if not limits.within(v, lo, hi, lo_open, hi_open):
             upper = f" and {'<' if hi_open else '<='} {hi:g}" if hi < 1e300 else ""
             bound = f"{'>' if lo_open else '>='} {lo:g}" + upper
             raise argparse.ArgumentTypeError(f"must be a number {bound}, got {s!r}")

@@ -20,9 +20,13 @@ def text(name: str) -> str:
     return f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
 
 
-def ok(name: str, v: float) -> bool:
-    """Whether `v` is a finite number within the range of `name`."""
-    lo, hi, lo_open, hi_open = WIRING_RANGES[name]
+def within(v: float, lo: float, hi: float, lo_open: bool = False, hi_open: bool = False) -> bool:
+    """Whether `v` is a finite number in the interval from `lo` to `hi` (either end open)."""
     if not math.isfinite(v):
         return False
     return (v > lo if lo_open else v >= lo) and (v < hi if hi_open else v <= hi)
+
+
+def ok(name: str, v: float) -> bool:
+    """Whether `v` is a finite number within the range of `name`."""
+    return within(v, *WIRING_RANGES[name])

@@ -130,14 +130,14 @@ def test_map_walks_keeps_order_with_a_remainder():
     """7 items in sub-batches of 3 (3 + 3 + a remainder of 1), extra arguments broadcast: each
     output row is its own input's, in order."""
     x = jnp.arange(7.0)
-    tree = {"a": x, "b": jnp.stack([x, -x], 1)}
+    tree = {"a": x, "b": jnp.stack([x, 10 * x], 1)}
 
     def fn(s, w, c):
         return s["a"] * w + c, s["b"].sum() + s["a"]
 
     got = jax.jit(lambda t: sim.map_walks(fn, t, 2.0, 1.0, chunk=3))(tree)
     np.testing.assert_array_equal(np.asarray(got[0]), 2.0 * np.arange(7) + 1.0)
-    np.testing.assert_array_equal(np.asarray(got[1]), np.arange(7.0))
+    np.testing.assert_array_equal(np.asarray(got[1]), 12.0 * np.arange(7))  # b's row, then a's
     assert sim.map_walks(fn, tree, 2.0, 1.0, chunk=8)[0].shape == (7,)  # n <= chunk: one vmap
 
 
