@@ -33,6 +33,7 @@ from tangojax import limits  # noqa: E402  (jax-free: bad flags still fail fast)
 from tangojax.cli import wiring_value  # noqa: E402
 
 PROG = "tango.py"
+SELECT_TOP = 4  # --select-top's default
 
 # GAConfig field -> flag, so a refused resume names what the user typed.
 GA_FLAGS = {
@@ -52,8 +53,10 @@ GA_FLAGS = {
     "migrants": "--migrants",
     "es_std": "--es-std",
     "es_lr": "--es-lr",
+    "select_top": "--select-trials/--select-top",  # select_top is 0 without --select-trials
 }
-RUN_FLAGS = {"seed": "--seed", "problem": "--problem", "genes": "--genes", "num_genes": "--genes"}
+RUN_FLAGS = {"seed": "--seed", "problem": "--problem", "genes": "--genes", "num_genes": "--genes",
+             "select.trials": "--select-trials", "select.seed": "--select-seed"}  # fmt: skip
 # EvalConfig field -> flag; the argparse dest of each flag is the field's name.
 EVAL_FLAGS = {
     "trials": "--trials",
@@ -81,6 +84,8 @@ LATER_EVAL_DEFAULTS = {
     "eval.max_load_pct": 0.0,
     "eval.push_off_deadzone": 0.0,
     "eval.ankle_torque_nm": 100.0,
+    "select.trials": 0,  # champion selection (tangojax.champion) came later: runs had none
+    "select.seed": 0,
 }  # min/max_speed_m_s were EvalConfig fields from the start, so every checkpoint records them
 
 
@@ -247,6 +252,26 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="biped: each trial carries an extra torso load drawn from U[0, this] %% of the "
         "body's mass, as Fig. 6's walks do up to 200 (default 0: unloaded, the paper)",
+    )
+    a(
+        "--select-trials",
+        type=_nonneg_int,
+        default=0,
+        help="keep the champion by a second score: each generation's --select-top best walk "
+        "this many trials, the SAME ones every generation (tangojax.champion); 0 = the best "
+        "training score of any generation (the paper, default)",
+    )
+    a(
+        "--select-top",
+        type=_positive_int,
+        default=None,
+        help=f"with --select-trials: candidates per generation (default {SELECT_TOP})",
+    )
+    a(
+        "--select-seed",
+        type=_seed,
+        default=None,
+        help="with --select-trials: seed of the fixed selection trials (default 0)",
     )
     a("--genes", type=_positive_int, default=20, help="sphere: number of genes (default 20)")
     a(
@@ -438,6 +463,7 @@ def _ga_config(args):
             migrants=args.migrants,
             es_std=args.es_std,
             es_lr=args.es_lr,
+            select_top=(args.select_top or SELECT_TOP) if args.select_trials > 0 else 0,
         )
     except ValueError as e:
         msg = str(e)
@@ -447,10 +473,15 @@ def _ga_config(args):
 
 
 def _problem(args, mesh=None):
-    """-> (fitness_fn, num_genes, run_meta, eval_dict or None)."""
+    """-> (fitness_fn, select_fn or None, num_genes, run_meta, eval_dict or None)."""
     from tangojax import problems
 
-    meta = {"seed": args.seed, "problem": args.problem, "init": args.init}
+    for flag, value in (("--select-top", args.select_top), ("--select-seed", args.select_seed)):
+        if value is not None and args.select_trials == 0:
+            raise UsageError(f"argument {flag}: only applies with --select-trials > 0")
+    select_seed = args.select_seed or 0
+    meta = {"seed": args.seed, "problem": args.problem, "init": args.init,
+            "select.trials": args.select_trials, "select.seed": select_seed}  # fmt: skip
     if args.problem == "sphere":
         if args.init != "random":
             raise UsageError("argument --init: only applies to --problem biped")
@@ -458,10 +489,15 @@ def _problem(args, mesh=None):
             if getattr(args, field) is not None:
                 raise UsageError(f"argument {flag}: only applies to --problem biped")
         meta["genes"] = args.genes
-        return problems.sphere(args.genes), args.genes, meta, None
+        select_fn = problems.sphere_select(args.genes) if args.select_trials else None
+        return problems.sphere(args.genes), select_fn, args.genes, meta, None
     try:
         eval_cfg = problems.biped_eval_config(**{f: getattr(args, f) for f in EVAL_FLAGS})
         fitness_fn = problems.biped(eval_cfg, mesh=mesh)
+        select_fn = None
+        if args.select_trials:
+            select_fn = problems.biped_select(eval_cfg, args.select_trials, select_seed,
+                                              mesh=mesh)  # fmt: skip
         num_genes = problems.biped_num_genes()
     except ImportError as e:
         raise UsageError(f"argument --problem: {e}") from None
@@ -479,7 +515,7 @@ def _problem(args, mesh=None):
     eval_dict = problems.eval_config_dict(eval_cfg)
     meta["num_genes"] = num_genes
     meta.update({f"eval.{k}": v for k, v in eval_dict.items()})
-    return fitness_fn, num_genes, meta, eval_dict
+    return fitness_fn, select_fn, num_genes, meta, eval_dict
 
 
 def _flag_for(field: str | None) -> str:
@@ -547,7 +583,7 @@ def main(argv: list[str] | None = None) -> int:
         _start_distributed(args)  # before anything touches a device
         mesh = _mesh(args)
         cfg = _ga_config(args)
-        fitness_fn, num_genes, run_meta, eval_dict = _problem(args, mesh)
+        fitness_fn, select_fn, num_genes, run_meta, eval_dict = _problem(args, mesh)
         _check_out(args, cfg, run_meta, num_genes)
     except UsageError as e:
         print(f"{PROG}: error: {e}", file=sys.stderr)
@@ -609,19 +645,25 @@ def main(argv: list[str] | None = None) -> int:
         "num_genes": num_genes,
         "islands": cfg.islands,
         "pop": cfg.pop,
+        # champion.npz's "fitness" is the selection score when select_trials > 0
+        "select_trials": args.select_trials,
+        "select_top": cfg.select_top,
+        "select_seed": args.select_seed or 0,
     }
     if eval_dict is not None:
         champion_meta["eval_config_json"] = json.dumps(eval_dict)
         for k, v in eval_dict.items():
             champion_meta[f"eval_{k}"] = v
     try:
-        result = _run(args, cfg, fitness_fn, num_genes, out, run_meta, champion_meta, mesh)
+        result = _run(args, cfg, (fitness_fn, select_fn), num_genes, out, run_meta, champion_meta,
+                      mesh)  # fmt: skip
     except KeyboardInterrupt:  # a second Ctrl-C: abort without saving this chunk
         print(f"{PROG}: aborted; the last checkpoint in {out} is intact", file=sys.stderr)
         return 130
     s = result.state
+    what = "selection score" if cfg.select_top else "best fitness"
     say(
-        f"best fitness {float(s.best_fitness):.6g} (generation {int(s.best_generation)}); "
+        f"{what} {float(s.best_fitness):.6g} (generation {int(s.best_generation)}); "
         f"champion -> {out / evolve.CHAMPION_FILE}"
     )
     return 0
@@ -641,9 +683,10 @@ def _split_note(args, mesh, n_eval, eval_dict) -> str:
     return f"; {walks} walks per generation{pad}, {padded // mesh.size} per device"
 
 
-def _run(args, cfg, fitness_fn, num_genes, out, run_meta, champion_meta, mesh=None):
+def _run(args, cfg, fns, num_genes, out, run_meta, champion_meta, mesh=None):
     from tangojax import evolve
 
+    fitness_fn, select_fn = fns
     return evolve.run(
         cfg,
         fitness_fn,
@@ -660,6 +703,7 @@ def _run(args, cfg, fitness_fn, num_genes, out, run_meta, champion_meta, mesh=No
         seed_genome=_seed_genome(args),
         mesh=mesh,
         run_meta_defaults=LATER_EVAL_DEFAULTS,
+        select_fn=select_fn,
     )
 
 

@@ -33,26 +33,27 @@ CHAMPION_FILE = "champion.npz"
 CHECKPOINT_DIR = "checkpoints"
 
 
-def make_run_chunk(cfg: ga.GAConfig, fitness_fn: ga.FitnessFn, k: int, mesh=None):
+def make_run_chunk(cfg: ga.GAConfig, fitness_fn: ga.FitnessFn, k: int, mesh=None, select_fn=None):
     """-> run_chunk(state, n=k) -> (state, Metrics stacked on a leading (k,) axis).
 
     Runs n <= k generations (n is dynamic: one compilation serves short first/last chunks);
     rows n..k-1 of the metrics are `Metrics.empty()` (generation -1). Bit-identical to n calls
-    of `ga.make_step`. Same (cfg, fitness_fn object, k, mesh) -> the same compiled function.
+    of `ga.make_step` (select_fn: see there). Same (cfg, fitness_fn object, k, mesh,
+    select_fn) -> the same compiled function.
     With a mesh of several devices, pass a state from `shard.put_replicated`; the outputs are
     replicated too.
     """
     try:
-        hash(fitness_fn)
+        hash((fitness_fn, select_fn))
     except TypeError:
-        return _make_run_chunk(cfg, fitness_fn, k, mesh)
-    return _cached_run_chunk(cfg, fitness_fn, k, mesh)
+        return _make_run_chunk(cfg, fitness_fn, k, mesh, select_fn)
+    return _cached_run_chunk(cfg, fitness_fn, k, mesh, select_fn)
 
 
-def _make_run_chunk(cfg: ga.GAConfig, fitness_fn: ga.FitnessFn, k: int, mesh=None):
+def _make_run_chunk(cfg: ga.GAConfig, fitness_fn: ga.FitnessFn, k: int, mesh=None, select_fn=None):
     if k < 1:
         raise ValueError(f"chunk length must be >= 1, got {k}")
-    step = ga.make_step(cfg, fitness_fn, jit=False)
+    step = ga.make_step(cfg, fitness_fn, jit=False, select_fn=select_fn)
 
     def skip(state):
         return state, ga.Metrics.empty()
@@ -176,6 +177,7 @@ def run(
     seed_genome=None,
     mesh=None,
     run_meta_defaults: dict | None = None,
+    select_fn=None,
 ) -> RunResult:
     """Evolve to `generations` total, writing metrics.jsonl, checkpoints/, champion.npz.
 
@@ -185,6 +187,7 @@ def run(
     champion_meta: extra npz entries for champion.npz (e.g. the eval config walk.py needs).
     mesh: the devices `fitness_fn` shards over (`shard.make_mesh`); the device count may differ
     between a run and its resume.
+    select_fn: the fixed-scenario champion score `ga.make_step` needs when cfg.select_top > 0.
     """
     out = Path(out_dir)
     ckpt_dir = out / CHECKPOINT_DIR
@@ -214,7 +217,7 @@ def run(
     if shard.spans_devices(mesh):
         state = shard.put_replicated(state, mesh)
 
-    run_chunk = make_run_chunk(cfg, fitness_fn, chunk, mesh)
+    run_chunk = make_run_chunk(cfg, fitness_fn, chunk, mesh, select_fn)
     start_gen = gen = int(state.generation)
     t0 = time.perf_counter() - wall0
     last_saved = gen if resume else -1

@@ -198,3 +198,25 @@ def make_fitness_fn(cfg: EvalConfig, base_model=None, mesh=None):
         return evaluate(key, genomes)[0]
 
     return fitness_fn
+
+
+SELECT_STREAM = 0x5E1EC7  # folded into the selection seed: its draws are no training draws
+
+
+def select_config(cfg: EvalConfig, trials: int) -> EvalConfig:
+    """`cfg` with `trials` trials, the unpushed share of them kept (rounded)."""
+    standing = round(cfg.standing_trials * trials / cfg.trials)
+    return dataclasses.replace(cfg, trials=trials, standing_trials=standing)
+
+
+def make_select_fn(cfg: EvalConfig, trials: int, seed: int = 0, base_model=None, mesh=None):
+    """-> `select_fn(genomes (k, NUM_GENES)) -> (k,)`, higher is better: the fitness of
+    `make_evaluate` on `trials` trials (`select_config`) that are the SAME at every call (one
+    fixed key from `seed`), for `tangojax.champion`. Each call walks k × trials × 2 walks."""
+    evaluate = make_evaluate(select_config(cfg, trials), base_model, mesh)
+    key = jax.random.fold_in(jax.random.PRNGKey(seed), SELECT_STREAM)  # raw uint32[2]
+
+    def select_fn(genomes):
+        return evaluate(key, genomes)[0]
+
+    return select_fn

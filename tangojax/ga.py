@@ -24,7 +24,7 @@ import jax.numpy as jnp
 from flax import struct
 from jax import lax
 
-from tangojax import es
+from tangojax import champion, es
 from tangojax.es import check_strategy as check_strategy  # re-exported (public API)
 from tangojax.es import resolve_strategy as resolve_strategy
 
@@ -33,7 +33,7 @@ FitnessFn = Callable[[jax.Array, jax.Array], jax.Array]
 PAPER = "paper"
 SCHEDULES = ("exponential", "linear", "constant")
 _AT_LEAST_1 = ("islands", "pop", "tournament_size", "migration_interval")
-_AT_LEAST_0 = ("neighbourhood_radius", "migrants", "mutation_decay_generations")
+_AT_LEAST_0 = ("neighbourhood_radius", "migrants", "mutation_decay_generations", "select_top")
 _FLOATS = ("mutation_init", "mutation_final", "es_std", "es_lr")
 
 
@@ -66,6 +66,9 @@ class GAConfig:
     migrants: int = 1  # best individuals copied to the next island, replacing its worst
     es_std: float = 0.1  # evosax only: initial/constant search std, if the algorithm has one
     es_lr: float = 0.05  # evosax only: Adam learning rate, if the algorithm takes an optimizer
+    # k > 0: the champion is kept by a fixed-scenario score of each generation's k best
+    # (`tangojax.champion`; make_step then needs a select_fn); 0 = the best score (the paper)
+    select_top: int = 0
 
     def __post_init__(self):
         rules = [(n, "must be >= 1", lambda v: v >= 1) for n in _AT_LEAST_1]
@@ -74,6 +77,8 @@ class GAConfig:
         rules += [("crossover_prob", "must be in [0, 1]", lambda v: 0 <= v <= 1),
                   ("mutation_gene_prob", "must be in (0, 1]", lambda v: 0 < v <= 1),
                   ("migrants", f"must be <= pop ({self.pop})", lambda v: v <= self.pop),
+                  ("select_top", f"must be <= islands * pop ({self.islands * self.pop})",
+                   lambda v: v <= self.islands * self.pop),
                   ("mutation_schedule", f"must be one of {SCHEDULES}", SCHEDULES.__contains__),
                   ("mutation_final", "must be > 0 for the exponential schedule",
                    lambda v: v > 0 or self.mutation_schedule != "exponential")]  # fmt: skip
@@ -100,8 +105,8 @@ class GAState:
 
     genomes: jax.Array  # (islands, pop, genes) float32 in [0, 1]
     fitness: jax.Array  # (islands, pop) float32 of `genomes`; -inf = not evaluated / invalid
-    best_genome: jax.Array  # (genes,) best ever evaluated
-    best_fitness: jax.Array  # () float32, -inf until something valid was seen
+    best_genome: jax.Array  # (genes,) best ever evaluated (by the selection score if select_top)
+    best_fitness: jax.Array  # () float32, -inf until something valid was seen (ditto)
     best_generation: jax.Array  # () int32 generation that produced best_genome, -1 if none
     generation: jax.Array  # () int32 number of generations evaluated so far
     key: jax.Array  # (2,) uint32 raw PRNG key data (orbax-friendly)
@@ -116,15 +121,16 @@ class Metrics:
     generation: jax.Array  # int32 index of the generation just evaluated (0-based)
     best_fitness: jax.Array  # float32 best in this generation (-inf if none valid)
     mean_fitness: jax.Array  # float32 mean over valid individuals (nan if none)
-    best_so_far: jax.Array  # float32
+    best_so_far: jax.Array  # float32 the champion's score (its selection score if select_top)
     mutation: jax.Array  # float32 m used to breed this generation (es std in evosax mode)
     num_invalid: jax.Array  # int32 individuals with non-finite fitness
+    selected: jax.Array  # float32 best selection score of this generation (nan if select_top 0)
 
     @staticmethod
     def empty() -> Metrics:
         """Placeholder with exactly the dtypes `step` returns (for skipped scan iterations)."""
         i, f = jnp.asarray(-1, jnp.int32), jnp.asarray(jnp.nan, jnp.float32)
-        return Metrics(i, f, f, f, f, i)
+        return Metrics(i, f, f, f, f, i, f)
 
 
 def mutate(key: jax.Array, genomes: jax.Array, m) -> jax.Array:
@@ -313,19 +319,27 @@ def _evaluate(fitness_fn: FitnessFn, key, genomes: jax.Array) -> jax.Array:
     return _valid(jnp.reshape(fit, (islands, pop)))
 
 
-def _finish(state: GAState, genomes, fitness, key, m) -> tuple[GAState, Metrics]:
-    """Record an evaluated generation: best-so-far, counters, metrics."""
+def _finish(state: GAState, genomes, fitness, key, m, select=None) -> tuple[GAState, Metrics]:
+    """Record an evaluated generation: best-so-far, counters, metrics.
+
+    select: None (the champion is the best fitness ever) or `champion.candidate` bound to a
+    select_fn and k, -> (genome, score) of this generation's candidate.
+    """
     flat = fitness.reshape(-1)
     i = jnp.argmax(flat)
-    better = flat[i] > state.best_fitness  # strict: -inf never replaces anything
+    if select is None:
+        cand, score = genomes.reshape(-1, genomes.shape[-1])[i], flat[i]
+    else:
+        cand, score = select(genomes, fitness)
+    better = score > state.best_fitness  # strict: -inf never replaces anything
     valid = jnp.isfinite(flat)
     n_valid = jnp.sum(valid)
     mean = jnp.sum(jnp.where(valid, flat, 0.0)) / n_valid  # nan when none valid
     new = state.replace(
         genomes=genomes,
         fitness=fitness,
-        best_genome=jnp.where(better, genomes.reshape(-1, genomes.shape[-1])[i], state.best_genome),
-        best_fitness=jnp.where(better, flat[i], state.best_fitness),
+        best_genome=jnp.where(better, cand, state.best_genome),
+        best_fitness=jnp.where(better, score, state.best_fitness),
         best_generation=jnp.where(better, state.generation, state.best_generation),
         generation=state.generation + 1,
         key=jax.random.key_data(key),
@@ -337,11 +351,12 @@ def _finish(state: GAState, genomes, fitness, key, m) -> tuple[GAState, Metrics]
         best_so_far=new.best_fitness,
         mutation=jnp.asarray(m, jnp.float32),
         num_invalid=(flat.size - n_valid).astype(jnp.int32),
+        selected=jnp.asarray(jnp.nan if select is None else score, jnp.float32),
     )
     return _strong(new), _strong(metrics)
 
 
-def _paper_step(cfg: GAConfig, fitness_fn: FitnessFn):
+def _paper_step(cfg: GAConfig, fitness_fn: FitnessFn, select=None):
     def step(state: GAState) -> tuple[GAState, Metrics]:
         key, k_breed, k_eval = jax.random.split(jax.random.wrap_key_data(state.key), 3)
         gen = state.generation
@@ -359,12 +374,12 @@ def _paper_step(cfg: GAConfig, fitness_fn: FitnessFn):
         # Generation 0 evaluates the random initial population; later ones breed first.
         genomes = lax.cond(gen > 0, breed, lambda _: state.genomes, None)
         fitness = _evaluate(fitness_fn, k_eval, genomes)
-        return _finish(state, genomes, fitness, key, m)
+        return _finish(state, genomes, fitness, key, m, select)
 
     return step
 
 
-def _es_step(cfg: GAConfig, fitness_fn: FitnessFn, num_genes: int):
+def _es_step(cfg: GAConfig, fitness_fn: FitnessFn, num_genes: int, select=None):
     algo = es.make_algo(cfg, num_genes)
 
     def step(state: GAState) -> tuple[GAState, Metrics]:
@@ -372,19 +387,25 @@ def _es_step(cfg: GAConfig, fitness_fn: FitnessFn, num_genes: int):
         genomes, es_state = es.ask(algo, k_ask, state.es_state)
         fitness = _evaluate(fitness_fn, k_eval, genomes)
         es_state, std = es.tell(algo, k_tell, genomes, fitness, es_state)
-        return _finish(state.replace(es_state=es_state), genomes, fitness, key, std)
+        return _finish(state.replace(es_state=es_state), genomes, fitness, key, std, select)
 
     return step
 
 
-def make_step(cfg: GAConfig, fitness_fn: FitnessFn, *, jit: bool = True):
+def make_step(cfg: GAConfig, fitness_fn: FitnessFn, *, jit: bool = True, select_fn=None):
     """-> step(state) -> (state, Metrics): evaluate + select + breed, one compiled call.
 
     fitness_fn(key, genomes) maps (islands*pop, genes) -> (islands*pop,), higher is better.
-    With jit=False the raw traceable function is returned (for lax.scan in evolve).
+    select_fn(genomes (k, genes)) -> (k,), deterministic: required iff cfg.select_top = k > 0
+    (`tangojax.champion`). With jit=False the raw traceable function is returned (for lax.scan).
     """
+    if (cfg.select_top > 0) != (select_fn is not None):
+        raise ValueError(f"select_top = {cfg.select_top} needs a select_fn exactly when it is > 0")
+    select = None
+    if select_fn is not None:
+        select = functools.partial(champion.candidate, select_fn, cfg.select_top)
     if cfg.strategy == PAPER:
-        step = _paper_step(cfg, fitness_fn)
+        step = _paper_step(cfg, fitness_fn, select)
     else:
         # num_genes is only known from the state: build the evosax algorithm lazily, once.
         built = {}
@@ -392,7 +413,7 @@ def make_step(cfg: GAConfig, fitness_fn: FitnessFn, *, jit: bool = True):
         def step(state):
             g = state.genomes.shape[-1]
             if g not in built:
-                built[g] = _es_step(cfg, fitness_fn, g)
+                built[g] = _es_step(cfg, fitness_fn, g, select)
             return built[g](state)
 
     return jax.jit(step) if jit else step

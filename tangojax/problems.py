@@ -31,6 +31,12 @@ def sphere(num_genes: int, optimum=None):
     return fitness_fn
 
 
+def sphere_select(num_genes: int, optimum=None):
+    """-> select_fn(genomes) for `tangojax.champion`: the sphere's (deterministic) fitness."""
+    fitness_fn = sphere(num_genes, optimum)
+    return lambda genomes: fitness_fn(None, genomes)
+
+
 def _fitness_module():
     try:
         from tangojax import fitness
@@ -83,3 +89,11 @@ def biped(eval_cfg=None, *, mesh=None, **overrides):
     if mesh is None:
         return fitness.make_fitness_fn(eval_cfg)
     return fitness.make_fitness_fn(eval_cfg, mesh=mesh)
+
+
+def biped_select(eval_cfg, trials: int, seed: int = 0, *, mesh=None):
+    """-> the biped's fixed-scenario select_fn (`tangojax.fitness.make_select_fn`)."""
+    fitness = _fitness_module()
+    if mesh is None:
+        return fitness.make_select_fn(eval_cfg, trials, seed)
+    return fitness.make_select_fn(eval_cfg, trials, seed, mesh=mesh)

@@ -26,7 +26,9 @@ def run_chunk():
 
 def _leaves_equal(a, b):
     la, lb = jax.tree.leaves(a), jax.tree.leaves(b)
-    return len(la) == len(lb) and all(np.array_equal(x, y) for x, y in zip(la, lb, strict=True))
+    # equal_nan: Metrics.selected is nan without champion selection
+    same = (np.array_equal(x, y, equal_nan=True) for x, y in zip(la, lb, strict=True))
+    return len(la) == len(lb) and all(same)
 
 
 def test_scan_of_k_generations_equals_k_single_steps(step, run_chunk):

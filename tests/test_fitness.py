@@ -132,3 +132,22 @@ def test_bad_config_is_refused():
         fitness.make_evaluate(fitness.EvalConfig(trials=0))
     with pytest.raises(ValueError, match="episode_seconds"):
         fitness.make_evaluate(fitness.EvalConfig(episode_seconds=0))
+
+
+def test_select_fn_walks_the_same_fixed_trials_at_every_call(evaluate, monkeypatch):
+    # one fixed key from the seed: a genome scores the same whenever it is a candidate. The
+    # module's compiled evaluate stands in for make_evaluate's (CPU compiles cost ~20 s)
+    made = []
+    monkeypatch.setattr(fitness, "make_evaluate", lambda cfg, *a: made.append(cfg) or evaluate)
+    select_fn = fitness.make_select_fn(CFG, CFG.trials, seed=7)
+    assert made == [fitness.select_config(CFG, CFG.trials)] == [CFG]
+    genomes = population(seed=3)
+    a, b = np.asarray(select_fn(genomes)), np.asarray(select_fn(genomes[::-1]))
+    np.testing.assert_array_equal(a, b[::-1])
+    assert np.all(a > 0)  # they stand for 0.3 s
+    key = jax.random.fold_in(jax.random.PRNGKey(7), fitness.SELECT_STREAM)
+    np.testing.assert_array_equal(a, np.asarray(evaluate(key, genomes)[0]))
+    assert not np.array_equal(a, np.asarray(evaluate(jax.random.PRNGKey(7), genomes)[0]))
+    # its own trial count, the unpushed share of them kept
+    sel = fitness.select_config(fitness.EvalConfig(trials=20, standing_trials=3), 40)
+    assert (sel.trials, sel.standing_trials) == (40, 6)

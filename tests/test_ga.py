@@ -269,6 +269,66 @@ def test_paper_ga_solves_a_shifted_20d_sphere():
     np.testing.assert_allclose(s.best_genome, problems.sphere_optimum(genes), atol=0.03)
 
 
+# ----------------------------------------------------------------------------- champion
+
+
+def _lucky(key, x):
+    # a generation's luck, the same for all its genomes, as a generation's shared load draws
+    return -jnp.sum((x - 0.3) ** 2, axis=-1) + 5.0 * jax.random.uniform(key)
+
+
+def _fair(x):
+    return -jnp.sum((x - 0.3) ** 2, axis=-1)
+
+
+def test_champion_is_kept_by_the_fixed_selection_score_not_by_luck():
+    cfg = ga.GAConfig(islands=2, pop=8, select_top=3)
+    step = ga.make_step(cfg, _lucky, select_fn=_fair)
+    plain = ga.make_step(dataclasses.replace(cfg, select_top=0), _lucky)
+    s = p = ga.init(KEY, cfg, 4)
+    running = -np.inf
+    for _ in range(12):
+        s, m = step(s)
+        p, mp = plain(p)
+        fit = np.asarray(s.fitness).reshape(-1)
+        top3 = np.asarray(s.genomes).reshape(-1, 4)[np.argsort(-fit)[:3]]
+        # this generation's candidate: the best of its top 3 by training fitness, on _fair
+        np.testing.assert_allclose(float(m.selected), np.max(np.asarray(_fair(top3))), rtol=1e-6)
+        running = max(running, float(m.selected))
+        assert float(m.best_so_far) == float(s.best_fitness) == running
+        np.testing.assert_allclose(float(_fair(s.best_genome)), running, rtol=1e-6)
+        assert np.isnan(float(mp.selected))
+    # without selection the champion's score includes its generation's luck (up to +5)
+    assert float(p.best_fitness) > float(_fair(p.best_genome)) + 1.0
+    assert float(s.best_fitness) < 0.0  # with it, the champion's score is the fair one
+
+
+def test_a_candidate_with_a_non_finite_selection_score_never_becomes_champion():
+    def fair_unless_x0_high(x):
+        return jnp.where(x[:, 0] > 0.4, jnp.nan, _fair(x))
+
+    cfg = ga.GAConfig(islands=1, pop=8, select_top=8)
+    step = ga.make_step(cfg, lambda key, x: -jnp.sum(x, axis=-1), select_fn=fair_unless_x0_high)
+    s = ga.init(KEY, cfg, 3)
+    s = s.replace(genomes=s.genomes.at[0, :, 0].set(1.0))  # every candidate scores nan
+    s, m = step(s)
+    assert float(s.best_fitness) == -np.inf and int(s.best_generation) == -1
+    assert float(m.selected) == -np.inf
+    for _ in range(10):  # training drives x0 down: candidates become valid, the champion too
+        s, m = step(s)
+        assert float(s.best_genome[0]) <= 0.4 or float(s.best_fitness) == -np.inf
+    assert np.isfinite(float(s.best_fitness))
+
+
+def test_selection_needs_a_select_fn_exactly_when_select_top_is_set():
+    with pytest.raises(ValueError, match="select_fn"):
+        ga.make_step(ga.GAConfig(select_top=2), _lucky)
+    with pytest.raises(ValueError, match="select_fn"):
+        ga.make_step(ga.GAConfig(), _lucky, select_fn=_fair)
+    with pytest.raises(ValueError, match="select_top"):
+        ga.GAConfig(islands=2, pop=4, select_top=9)
+
+
 # ----------------------------------------------------------------------------- evosax
 
 

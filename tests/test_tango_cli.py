@@ -71,7 +71,8 @@ def test_tiny_run_writes_every_file(runs):
     assert rc == 0, stderr
     config = json.loads((out / "config.json").read_text())
     assert config["ga"]["pop"] == 8
-    assert config["run"] == {"seed": 3, "problem": "sphere", "genes": 5, "init": "random"}
+    assert config["run"] == {"seed": 3, "problem": "sphere", "genes": 5, "init": "random",
+                             "select.trials": 0, "select.seed": 0}  # fmt: skip
     rows = [json.loads(ln) for ln in open(out / "metrics.jsonl")]
     assert [r["generation"] for r in rows] == list(range(12))
     for key in ("best_fitness", "mean_fitness", "mutation", "wall_s"):
