@@ -186,6 +186,9 @@ def tango():
         (["--strategy", "NoSuchES"], "--strategy"),
         (["--strategy", "OpenES", "--pop", "7"], "--pop"),
         (["--resume"], "--resume"),  # nothing to resume
+        (["--select-top", "3"], "--select-top"),  # no --select-trials
+        (["--select-seed", "1"], "--select-seed"),
+        (["--pop", "8", "--select-trials", "1", "--select-top", "17"], "--select-top"),
     ],
 )
 def test_bad_input_is_one_line_naming_the_flag_and_creates_nothing(
@@ -215,6 +218,35 @@ def test_changed_config_on_resume_is_refused_and_leaves_the_run_alone(tango, run
     rc = tango.main([*TINY, "--out", str(out), "--generations", "12"])
     err = capsys.readouterr().err.strip().splitlines()
     assert rc != 0 and len(err) == 1 and "--resume" in err[0] and "--force" in err[0]
+
+
+def test_select_trials_keep_the_champion_by_the_fixed_score_and_resume_checks_them(
+    tango, tmp_path, capsys
+):
+    from tangojax import problems
+
+    out = tmp_path / "sel"
+    argv = [*TINY, "--select-trials", "1", "--select-top", "3", "--out", str(out)]
+    assert tango.main([*argv, "--generations", "6"]) == 0
+    rows = _metrics(out / "metrics.jsonl")
+    assert all(r["selected"] is not None and r["selected"] <= r["best_so_far"] for r in rows)
+    assert rows[-1]["best_so_far"] == max(r["selected"] for r in rows)
+    champ = np.load(out / "champion.npz")
+    assert (int(champ["select_trials"]), int(champ["select_top"])) == (1, 3)
+    # the sphere's select_fn is its own (key-free) fitness: the champion holds that score
+    fair = float(problems.sphere(5)(None, champ["genes"][None])[0])
+    assert float(champ["fitness"]) == pytest.approx(fair) == rows[-1]["best_so_far"]
+    assert "selection score" in capsys.readouterr().out
+    config = json.loads((out / "config.json").read_text())
+    assert config["run"]["select.trials"] == 1 and config["ga"]["select_top"] == 3
+    # resuming without the selection (or with other trials) is refused, naming the flag
+    for extra, flag in (([], "--select-trials"), (["--select-trials", "2"], "--select-trials")):
+        plain = [*TINY, "--out", str(out), *extra]
+        assert tango.main([*plain, "--resume", "--generations", "8"]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and flag in err[0], err
+    assert tango.main([*argv, "--resume", "--generations", "8"]) == 0
+    assert len(_metrics(out / "metrics.jsonl")) == 8
 
 
 def test_bad_input_as_a_real_process_prints_no_traceback(tmp_path):
