@@ -4,12 +4,14 @@ Higher is better. The GA compares the individuals of one generation fairly: they
 same draws of speed, load and noise (`fitness.trial_scenarios`). But those draws change from
 generation to generation, so "the best score of any generation" favours a generation whose
 draws were easy (light loads, gentle speeds). With `GAConfig.select_top = k > 0`, each
-generation's k best by training fitness are scored again by a `select_fn` that always walks the
-same scenarios (a fixed key), and the champion (`GAState.best_genome`) is the best by THAT
-score: every candidate of every generation meets the same test.
+generation's k best by training fitness become candidates; they walk the SAME scenarios (one
+fixed key) whenever they are scored, and the champion (`GAState.best_genome`) is the best
+candidate by that score.
 
-`select_fn(genomes (k, genes)) -> (k,)` must be deterministic; `fitness.make_select_fn` builds
-the biped's, `problems.sphere_select` a cheap one for tests.
+A generation's candidates are scored during the NEXT generation's evaluation, in the same call
+(`SelectFn`): on a GPU, a second small batch of walks would cost as much time as the whole
+generation's (a step's time hardly depends on the batch size there). So the champion lags one
+generation: the last generation's candidates are scored when the run is resumed.
 """
 
 from __future__ import annotations
@@ -18,23 +20,57 @@ from collections.abc import Callable
 
 import jax
 import jax.numpy as jnp
+from flax import struct
 from jax import lax
 
-SelectFn = Callable[[jax.Array], jax.Array]
+# select_fn(key, genomes (n, genes), candidates (k, genes)) -> (fitness (n,), scores (k,)):
+# fitness as fitness_fn(key, genomes) gives it; scores on the fixed scenarios (key-free)
+SelectFn = Callable[[jax.Array, jax.Array, jax.Array], tuple[jax.Array, jax.Array]]
 
 
-def candidate(select_fn: SelectFn, k: int, genomes: jax.Array, fitness: jax.Array):
-    """-> (genome (genes,), score ()) of the best of the generation's top k, by `select_fn`.
+@struct.dataclass
+class Candidates:
+    """One generation's k best by training fitness, waiting to be scored (`GAState`)."""
 
-    genomes (islands, pop, genes), fitness (islands, pop). A candidate whose training fitness
-    or selection score is not finite scores -inf, so it can never become the champion.
-    """
-    flat_g = genomes.reshape(-1, genomes.shape[-1])
-    flat_f = fitness.reshape(-1)
-    k = min(k, flat_f.shape[0])
-    top_f, idx = lax.top_k(flat_f, k)
-    cand = flat_g[idx]
-    score = jnp.asarray(select_fn(cand), jnp.float32).reshape(k)
-    score = jnp.where(jnp.isfinite(top_f) & jnp.isfinite(score), score, -jnp.inf)
-    j = jnp.argmax(score)
-    return cand[j], score[j]
+    genomes: jax.Array  # (k, genes)
+    fitness: jax.Array  # (k,) float32 training fitness; -inf = invalid, never a champion
+    generation: jax.Array  # () int32 the generation they come from
+
+
+def none_yet(num_genes: int, k: int) -> Candidates:
+    """Placeholder before generation 0: k all-invalid rows."""
+    return Candidates(
+        genomes=jnp.full((k, num_genes), 0.5, jnp.float32),
+        fitness=jnp.full((k,), -jnp.inf, jnp.float32),
+        generation=jnp.asarray(-1, jnp.int32),
+    )
+
+
+def pick(genomes: jax.Array, fitness: jax.Array, k: int, generation) -> Candidates:
+    """The k best of genomes (islands, pop, genes) by fitness (islands, pop)."""
+    fit, idx = lax.top_k(fitness.reshape(-1), k)
+    return Candidates(
+        genomes=genomes.reshape(-1, genomes.shape[-1])[idx],
+        fitness=fit,
+        generation=jnp.asarray(generation, jnp.int32),
+    )
+
+
+def best(c: Candidates, scores: jax.Array):
+    """-> (genome, score, generation) of the best-scoring valid candidate; score -inf if none.
+
+    A candidate whose training fitness or score is not finite scores -inf."""
+    scores = jnp.asarray(scores, jnp.float32).reshape(c.fitness.shape)
+    scores = jnp.where(jnp.isfinite(c.fitness) & jnp.isfinite(scores), scores, -jnp.inf)
+    j = jnp.argmax(scores)
+    return c.genomes[j], scores[j], c.generation
+
+
+def pair(fitness_fn, score_fn) -> SelectFn:
+    """A `SelectFn` from `fitness_fn(key, genomes)` and a deterministic `score_fn(candidates)`,
+    called one after the other (for problems without one fused batch: the sphere, tests)."""
+
+    def select_fn(key, genomes, candidates):
+        return fitness_fn(key, genomes), score_fn(candidates)
+
+    return select_fn

@@ -187,7 +187,7 @@ def run(
     champion_meta: extra npz entries for champion.npz (e.g. the eval config walk.py needs).
     mesh: the devices `fitness_fn` shards over (`shard.make_mesh`); the device count may differ
     between a run and its resume.
-    select_fn: the fixed-scenario champion score `ga.make_step` needs when cfg.select_top > 0.
+    select_fn: the `champion.SelectFn` that `ga.make_step` needs when cfg.select_top > 0.
     """
     out = Path(out_dir)
     ckpt_dir = out / CHECKPOINT_DIR

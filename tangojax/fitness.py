@@ -159,16 +159,9 @@ def trial_scenarios(key: jax.Array, genomes: jax.Array, cfg: EvalConfig) -> sim.
     )
 
 
-def make_evaluate(cfg: EvalConfig, base_model=None, mesh=None):
-    """`evaluate(key, genomes (n, NUM_GENES)) -> (fitness (n,), Result (n, trials, 2))`, jitted.
-
-    With a `mesh` of several devices (`tangojax.shard.make_mesh`) the flat walks are split over
-    it, padded to a multiple of its size; the results are gathered (and the padding dropped)
-    before the per-individual reduction (exactness: see `tangojax.shard`).
-    """
-    cfg.validate()
+def _walker(cfg: EvalConfig, base_model, mesh):
+    """-> walks(scenarios) -> flat Result, on one device or split over `mesh`."""
     scfg = cfg.sim_config()
-
     m = body.base_model() if base_model is None else base_model
     sharded = shard.spans_devices(mesh)
     if sharded:  # the model lives on one device: copy it to every device of the mesh
@@ -177,15 +170,33 @@ def make_evaluate(cfg: EvalConfig, base_model=None, mesh=None):
     def walk(s, model):
         return sim.rollout(model, s, scfg)[0]
 
+    def walks(sc):
+        return shard.map_batch(walk, sc, mesh, m) if sharded else sim.map_walks(walk, sc, m)
+
+    return walks
+
+
+def _reduce(res: sim.Result, n: int, cfg: EvalConfig):
+    """Flat walks of n genomes -> (fitness (n,), Result (n, trials, 2))."""
+    axes = (n, cfg.trials, 2)  # (individual, trial, direction, …)
+    res = jax.tree.map(lambda a: a.reshape(axes + a.shape[1:]), res)
+    per_dir = fitness_from_result(res, cfg.fitness_units)
+    return combine_directions(per_dir, cfg.direction_score).mean(axis=1), res  # over trials
+
+
+def make_evaluate(cfg: EvalConfig, base_model=None, mesh=None):
+    """`evaluate(key, genomes (n, NUM_GENES)) -> (fitness (n,), Result (n, trials, 2))`, jitted.
+
+    With a `mesh` of several devices (`tangojax.shard.make_mesh`) the flat walks are split over
+    it, padded to a multiple of its size; the results are gathered (and the padding dropped)
+    before the per-individual reduction (exactness: see `tangojax.shard`).
+    """
+    cfg.validate()
+    walks = _walker(cfg, base_model, mesh)
+
     @jax.jit
     def evaluate(key, genomes):
-        sc = trial_scenarios(key, genomes, cfg)
-        res = shard.map_batch(walk, sc, mesh, m) if sharded else sim.map_walks(walk, sc, m)
-        axes = (genomes.shape[0], cfg.trials, 2)  # (individual, trial, direction, …)
-        res = jax.tree.map(lambda a: a.reshape(axes + a.shape[1:]), res)
-        per_dir = fitness_from_result(res, cfg.fitness_units)
-        fit = combine_directions(per_dir, cfg.direction_score).mean(axis=1)  # over trials
-        return fit, res
+        return _reduce(walks(trial_scenarios(key, genomes, cfg)), genomes.shape[0], cfg)
 
     return evaluate
 
@@ -210,13 +221,30 @@ def select_config(cfg: EvalConfig, trials: int) -> EvalConfig:
 
 
 def make_select_fn(cfg: EvalConfig, trials: int, seed: int = 0, base_model=None, mesh=None):
-    """-> `select_fn(genomes (k, NUM_GENES)) -> (k,)`, higher is better: the fitness of
-    `make_evaluate` on `trials` trials (`select_config`) that are the SAME at every call (one
-    fixed key from `seed`), for `tangojax.champion`. Each call walks k × trials × 2 walks."""
-    evaluate = make_evaluate(select_config(cfg, trials), base_model, mesh)
-    key = jax.random.fold_in(jax.random.PRNGKey(seed), SELECT_STREAM)  # raw uint32[2]
+    """-> a `tangojax.champion.SelectFn`, jitted: `select_fn(key, genomes (n, NUM_GENES),
+    candidates (k, NUM_GENES)) -> (fitness (n,), scores (k,))`, higher is better.
 
-    def select_fn(genomes):
-        return evaluate(key, genomes)[0]
+    fitness is `make_evaluate(cfg)`'s; scores are the same equation on `trials` trials
+    (`select_config`) that are the SAME at every call (one fixed key from `seed`). Both sets of
+    walks, n × cfg.trials × 2 and k × trials × 2, run as ONE batch.
+    """
+    cfg.validate()
+    scfg = select_config(cfg, trials)
+    scfg.validate()
+    walks = _walker(cfg, base_model, mesh)  # scfg differs in trial counts only: one rollout
+    fixed = jax.random.fold_in(jax.random.PRNGKey(seed), SELECT_STREAM)  # raw uint32[2]
+
+    @jax.jit
+    def select_fn(key, genomes, candidates):
+        k_fixed = fixed
+        if jnp.issubdtype(key.dtype, jax.dtypes.prng_key):  # match the caller's key kind
+            k_fixed = jax.random.wrap_key_data(fixed)
+        train = trial_scenarios(key, genomes, cfg)
+        test = trial_scenarios(k_fixed, candidates, scfg)
+        res = walks(jax.tree.map(lambda a, b: jnp.concatenate([a, b]), train, test))
+        m = genomes.shape[0] * cfg.trials * 2
+        fit, _ = _reduce(jax.tree.map(lambda a: a[:m], res), genomes.shape[0], cfg)
+        scores, _ = _reduce(jax.tree.map(lambda a: a[m:], res), candidates.shape[0], scfg)
+        return fit, scores
 
     return select_fn

@@ -66,7 +66,7 @@ class GAConfig:
     migrants: int = 1  # best individuals copied to the next island, replacing its worst
     es_std: float = 0.1  # evosax only: initial/constant search std, if the algorithm has one
     es_lr: float = 0.05  # evosax only: Adam learning rate, if the algorithm takes an optimizer
-    # k > 0: the champion is kept by a fixed-scenario score of each generation's k best
+    # k > 0: the champion is the best of each generation's k best by a fixed-scenario score
     # (`tangojax.champion`; make_step then needs a select_fn); 0 = the best score (the paper)
     select_top: int = 0
 
@@ -112,6 +112,7 @@ class GAState:
     key: jax.Array  # (2,) uint32 raw PRNG key data (orbax-friendly)
     params: GAParams
     es_state: Any = None  # evosax state with a leading islands axis; None in paper mode
+    candidates: Any = None  # champion.Candidates waiting to be scored; None if select_top 0
 
 
 @struct.dataclass
@@ -124,7 +125,7 @@ class Metrics:
     best_so_far: jax.Array  # float32 the champion's score (its selection score if select_top)
     mutation: jax.Array  # float32 m used to breed this generation (es std in evosax mode)
     num_invalid: jax.Array  # int32 individuals with non-finite fitness
-    selected: jax.Array  # float32 best selection score of this generation (nan if select_top 0)
+    selected: jax.Array  # float32 best score of the candidates scored now (nan if select_top 0)
 
     @staticmethod
     def empty() -> Metrics:
@@ -308,29 +309,39 @@ def _init(key: jax.Array, cfg: GAConfig, num_genes: int, seed_genome) -> GAState
             crossover_prob=jnp.asarray(cfg.crossover_prob, f32),
         ),
         es_state=es_state,
+        candidates=champion.none_yet(num_genes, cfg.select_top) if cfg.select_top else None,
     )
     return _strong(state)
 
 
-def _evaluate(fitness_fn: FitnessFn, key, genomes: jax.Array) -> jax.Array:
-    """fitness_fn on all islands at once: (islands, pop, genes) -> sanitised (islands, pop)."""
+def _evaluate(fitness_fn: FitnessFn, key, genomes: jax.Array, state, select_fn):
+    """fitness_fn on all islands at once: (islands, pop, genes) -> sanitised (islands, pop),
+    and with a select_fn the scores of state.candidates from the same call (else None)."""
     islands, pop, genes = genomes.shape
-    fit = fitness_fn(key, genomes.reshape(islands * pop, genes))
-    return _valid(jnp.reshape(fit, (islands, pop)))
+    flat = genomes.reshape(islands * pop, genes)
+    scores = None
+    if select_fn is None:
+        fit = fitness_fn(key, flat)
+    else:
+        fit, scores = select_fn(key, flat, state.candidates.genomes)
+    return _valid(jnp.reshape(fit, (islands, pop))), scores
 
 
-def _finish(state: GAState, genomes, fitness, key, m, select=None) -> tuple[GAState, Metrics]:
+def _finish(state: GAState, genomes, fitness, key, m, scores=None) -> tuple[GAState, Metrics]:
     """Record an evaluated generation: best-so-far, counters, metrics.
 
-    select: None (the champion is the best fitness ever) or `champion.candidate` bound to a
-    select_fn and k, -> (genome, score) of this generation's candidate.
+    scores: None (the champion is the best fitness ever), or those of state.candidates: then
+    the champion is the best candidate by score, and this generation's top k wait their turn.
     """
     flat = fitness.reshape(-1)
     i = jnp.argmax(flat)
-    if select is None:
-        cand, score = genomes.reshape(-1, genomes.shape[-1])[i], flat[i]
+    if scores is None:
+        cand, score, cand_gen = genomes.reshape(-1, genomes.shape[-1])[i], flat[i], state.generation
+        waiting = None
     else:
-        cand, score = select(genomes, fitness)
+        cand, score, cand_gen = champion.best(state.candidates, scores)
+        k = state.candidates.fitness.shape[0]
+        waiting = champion.pick(genomes, fitness, k, state.generation)
     better = score > state.best_fitness  # strict: -inf never replaces anything
     valid = jnp.isfinite(flat)
     n_valid = jnp.sum(valid)
@@ -340,9 +351,10 @@ def _finish(state: GAState, genomes, fitness, key, m, select=None) -> tuple[GASt
         fitness=fitness,
         best_genome=jnp.where(better, cand, state.best_genome),
         best_fitness=jnp.where(better, score, state.best_fitness),
-        best_generation=jnp.where(better, state.generation, state.best_generation),
+        best_generation=jnp.where(better, cand_gen, state.best_generation),
         generation=state.generation + 1,
         key=jax.random.key_data(key),
+        candidates=waiting,
     )
     metrics = Metrics(
         generation=state.generation,
@@ -351,12 +363,12 @@ def _finish(state: GAState, genomes, fitness, key, m, select=None) -> tuple[GASt
         best_so_far=new.best_fitness,
         mutation=jnp.asarray(m, jnp.float32),
         num_invalid=(flat.size - n_valid).astype(jnp.int32),
-        selected=jnp.asarray(jnp.nan if select is None else score, jnp.float32),
+        selected=jnp.asarray(jnp.nan if scores is None else score, jnp.float32),
     )
     return _strong(new), _strong(metrics)
 
 
-def _paper_step(cfg: GAConfig, fitness_fn: FitnessFn, select=None):
+def _paper_step(cfg: GAConfig, fitness_fn: FitnessFn, select_fn=None):
     def step(state: GAState) -> tuple[GAState, Metrics]:
         key, k_breed, k_eval = jax.random.split(jax.random.wrap_key_data(state.key), 3)
         gen = state.generation
@@ -373,21 +385,21 @@ def _paper_step(cfg: GAConfig, fitness_fn: FitnessFn, select=None):
 
         # Generation 0 evaluates the random initial population; later ones breed first.
         genomes = lax.cond(gen > 0, breed, lambda _: state.genomes, None)
-        fitness = _evaluate(fitness_fn, k_eval, genomes)
-        return _finish(state, genomes, fitness, key, m, select)
+        fitness, scores = _evaluate(fitness_fn, k_eval, genomes, state, select_fn)
+        return _finish(state, genomes, fitness, key, m, scores)
 
     return step
 
 
-def _es_step(cfg: GAConfig, fitness_fn: FitnessFn, num_genes: int, select=None):
+def _es_step(cfg: GAConfig, fitness_fn: FitnessFn, num_genes: int, select_fn=None):
     algo = es.make_algo(cfg, num_genes)
 
     def step(state: GAState) -> tuple[GAState, Metrics]:
         key, k_ask, k_eval, k_tell = jax.random.split(jax.random.wrap_key_data(state.key), 4)
         genomes, es_state = es.ask(algo, k_ask, state.es_state)
-        fitness = _evaluate(fitness_fn, k_eval, genomes)
+        fitness, scores = _evaluate(fitness_fn, k_eval, genomes, state, select_fn)
         es_state, std = es.tell(algo, k_tell, genomes, fitness, es_state)
-        return _finish(state.replace(es_state=es_state), genomes, fitness, key, std, select)
+        return _finish(state.replace(es_state=es_state), genomes, fitness, key, std, scores)
 
     return step
 
@@ -396,16 +408,14 @@ def make_step(cfg: GAConfig, fitness_fn: FitnessFn, *, jit: bool = True, select_
     """-> step(state) -> (state, Metrics): evaluate + select + breed, one compiled call.
 
     fitness_fn(key, genomes) maps (islands*pop, genes) -> (islands*pop,), higher is better.
-    select_fn(genomes (k, genes)) -> (k,), deterministic: required iff cfg.select_top = k > 0
-    (`tangojax.champion`). With jit=False the raw traceable function is returned (for lax.scan).
+    select_fn: a `champion.SelectFn`, required iff cfg.select_top > 0; it then evaluates the
+    generation in fitness_fn's place, together with the previous generation's candidates.
+    With jit=False the raw traceable function is returned (for lax.scan in evolve).
     """
     if (cfg.select_top > 0) != (select_fn is not None):
         raise ValueError(f"select_top = {cfg.select_top} needs a select_fn exactly when it is > 0")
-    select = None
-    if select_fn is not None:
-        select = functools.partial(champion.candidate, select_fn, cfg.select_top)
     if cfg.strategy == PAPER:
-        step = _paper_step(cfg, fitness_fn, select)
+        step = _paper_step(cfg, fitness_fn, select_fn)
     else:
         # num_genes is only known from the state: build the evosax algorithm lazily, once.
         built = {}
@@ -413,7 +423,7 @@ def make_step(cfg: GAConfig, fitness_fn: FitnessFn, *, jit: bool = True, select_
         def step(state):
             g = state.genomes.shape[-1]
             if g not in built:
-                built[g] = _es_step(cfg, fitness_fn, g, select)
+                built[g] = _es_step(cfg, fitness_fn, g, select_fn)
             return built[g](state)
 
     return jax.jit(step) if jit else step

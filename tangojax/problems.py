@@ -32,9 +32,12 @@ def sphere(num_genes: int, optimum=None):
 
 
 def sphere_select(num_genes: int, optimum=None):
-    """-> select_fn(genomes) for `tangojax.champion`: the sphere's (deterministic) fitness."""
+    """-> a `tangojax.champion.SelectFn` that scores candidates by the sphere's own
+    (deterministic) fitness."""
+    from tangojax import champion
+
     fitness_fn = sphere(num_genes, optimum)
-    return lambda genomes: fitness_fn(None, genomes)
+    return champion.pair(fitness_fn, lambda candidates: fitness_fn(None, candidates))
 
 
 def _fitness_module():
@@ -92,7 +95,8 @@ def biped(eval_cfg=None, *, mesh=None, **overrides):
 
 
 def biped_select(eval_cfg, trials: int, seed: int = 0, *, mesh=None):
-    """-> the biped's fixed-scenario select_fn (`tangojax.fitness.make_select_fn`)."""
+    """-> the biped's `tangojax.champion.SelectFn`: a generation and the previous one's
+    candidates in one batch of walks (`tangojax.fitness.make_select_fn`)."""
     fitness = _fitness_module()
     if mesh is None:
         return fitness.make_select_fn(eval_cfg, trials, seed)

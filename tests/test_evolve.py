@@ -95,6 +95,22 @@ def test_resume_gives_exactly_the_uninterrupted_run(straight_run, tmp_path):
     np.testing.assert_array_equal(a["genes"], b["genes"])
 
 
+def test_a_run_with_champion_selection_resumes_exactly_with_its_waiting_candidates(tmp_path):
+    cfg = ga.GAConfig(islands=2, pop=8, migration_interval=2, select_top=3)
+    select_fn = problems.sphere_select(GENES)
+    kw = dict(seed=5, chunk=K, checkpoint_every=4, run_meta={"seed": 5}, progress=False,
+              log=lambda s: None, select_fn=select_fn)  # fmt: skip
+    a, b = tmp_path / "a", tmp_path / "b"
+    res_a = evolve.run(cfg, FIT, GENES, out_dir=a, generations=10, **kw)
+    evolve.run(cfg, FIT, GENES, out_dir=b, generations=5, **kw)  # stopped with 3 waiting
+    res_b = evolve.run(cfg, FIT, GENES, out_dir=b, generations=10, resume=True, **kw)
+    assert int(res_b.state.candidates.generation) == 9
+    assert _leaves_equal(res_a.state, res_b.state)
+    assert _metrics(a / evolve.METRICS_FILE) == _metrics(b / evolve.METRICS_FILE)
+    champ = np.load(b / evolve.CHAMPION_FILE)  # the champion's score is the sphere's own
+    assert float(champ["fitness"]) == pytest.approx(float(FIT(None, champ["genes"][None])[0]))
+
+
 def test_fresh_run_refuses_a_folder_with_checkpoints(straight_run):
     out, _ = straight_run
     with pytest.raises(ValueError, match="already holds checkpoints"):

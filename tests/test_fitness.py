@@ -134,20 +134,21 @@ def test_bad_config_is_refused():
         fitness.make_evaluate(fitness.EvalConfig(episode_seconds=0))
 
 
-def test_select_fn_walks_the_same_fixed_trials_at_every_call(evaluate, monkeypatch):
-    # one fixed key from the seed: a genome scores the same whenever it is a candidate. The
-    # module's compiled evaluate stands in for make_evaluate's (CPU compiles cost ~20 s)
-    made = []
-    monkeypatch.setattr(fitness, "make_evaluate", lambda cfg, *a: made.append(cfg) or evaluate)
+def test_select_fn_scores_candidates_on_fixed_trials_in_the_same_batch(evaluate):
+    # one call walks the generation (training trials of `key`) and the candidates (the trials
+    # of one fixed key from the seed); each part equals its own evaluation
     select_fn = fitness.make_select_fn(CFG, CFG.trials, seed=7)
-    assert made == [fitness.select_config(CFG, CFG.trials)] == [CFG]
-    genomes = population(seed=3)
-    a, b = np.asarray(select_fn(genomes)), np.asarray(select_fn(genomes[::-1]))
-    np.testing.assert_array_equal(a, b[::-1])
-    assert np.all(a > 0)  # they stand for 0.3 s
-    key = jax.random.fold_in(jax.random.PRNGKey(7), fitness.SELECT_STREAM)
-    np.testing.assert_array_equal(a, np.asarray(evaluate(key, genomes)[0]))
-    assert not np.array_equal(a, np.asarray(evaluate(jax.random.PRNGKey(7), genomes)[0]))
+    genomes, cands = population(seed=3), population(seed=4)  # n = 3: evaluate compiled once
+    fixed = jax.random.fold_in(jax.random.PRNGKey(7), fitness.SELECT_STREAM)
+    fit, scores = select_fn(jax.random.PRNGKey(5), genomes, cands)
+    # (in another batch XLA rounds float32 a little differently: ~1e-5 after 0.3 s here)
+    np.testing.assert_allclose(fit, evaluate(jax.random.PRNGKey(5), genomes)[0], rtol=1e-4)
+    np.testing.assert_allclose(scores, evaluate(fixed, cands)[0], rtol=1e-4)
+    other = np.asarray(evaluate(jax.random.PRNGKey(5), cands)[0])  # the training trials
+    assert np.max(np.abs(other / np.asarray(scores) - 1)) > 1e-3
+    _, again = select_fn(jax.random.PRNGKey(6), genomes, cands[::-1])  # another generation
+    np.testing.assert_array_equal(np.asarray(again), np.asarray(scores)[::-1])
+    assert np.all(np.asarray(scores) > 0)  # they stand for 0.3 s
     # its own trial count, the unpushed share of them kept
     sel = fitness.select_config(fitness.EvalConfig(trials=20, standing_trials=3), 40)
     assert (sel.trials, sel.standing_trials) == (40, 6)

@@ -7,7 +7,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from tangojax import ga, problems
+from tangojax import champion, ga, problems
 
 KEY = jax.random.PRNGKey(0)
 TRACES = []  # appended only while the shared fitness function is being traced
@@ -281,42 +281,53 @@ def _fair(x):
     return -jnp.sum((x - 0.3) ** 2, axis=-1)
 
 
-def test_champion_is_kept_by_the_fixed_selection_score_not_by_luck():
+def test_champion_is_the_best_candidate_by_the_fixed_score_one_generation_late():
     cfg = ga.GAConfig(islands=2, pop=8, select_top=3)
-    step = ga.make_step(cfg, _lucky, select_fn=_fair)
-    plain = ga.make_step(dataclasses.replace(cfg, select_top=0), _lucky)
-    s = p = ga.init(KEY, cfg, 4)
-    running = -np.inf
-    for _ in range(12):
+    step = ga.make_step(cfg, _lucky, select_fn=champion.pair(_lucky, _fair))
+    plain_cfg = dataclasses.replace(cfg, select_top=0)
+    plain = ga.make_step(plain_cfg, _lucky)
+    s, p = ga.init(KEY, cfg, 4), ga.init(KEY, plain_cfg, 4)
+    assert s.candidates.genomes.shape == (3, 4) and p.candidates is None
+    running, waiting = -np.inf, None
+    for gen in range(12):
         s, m = step(s)
         p, mp = plain(p)
+        if waiting is None:  # generation 0 scores the placeholder: nothing
+            assert float(m.selected) == -np.inf and float(s.best_fitness) == -np.inf
+        else:  # the previous generation's top 3 by training fitness, scored by _fair now
+            want = np.max(np.asarray(_fair(waiting)))
+            np.testing.assert_allclose(float(m.selected), want, rtol=1e-6)
+            running = max(running, float(m.selected))
+            assert float(m.best_so_far) == float(s.best_fitness) == running
+            np.testing.assert_allclose(float(_fair(s.best_genome)), running, rtol=1e-6)
+            assert int(s.best_generation) <= gen - 1
         fit = np.asarray(s.fitness).reshape(-1)
-        top3 = np.asarray(s.genomes).reshape(-1, 4)[np.argsort(-fit)[:3]]
-        # this generation's candidate: the best of its top 3 by training fitness, on _fair
-        np.testing.assert_allclose(float(m.selected), np.max(np.asarray(_fair(top3))), rtol=1e-6)
-        running = max(running, float(m.selected))
-        assert float(m.best_so_far) == float(s.best_fitness) == running
-        np.testing.assert_allclose(float(_fair(s.best_genome)), running, rtol=1e-6)
-        assert np.isnan(float(mp.selected))
+        waiting = np.asarray(s.genomes).reshape(-1, 4)[np.argsort(-fit)[:3]]
+        np.testing.assert_array_equal(np.asarray(s.candidates.genomes), waiting)
+        assert int(s.candidates.generation) == gen and np.isnan(float(mp.selected))
     # without selection the champion's score includes its generation's luck (up to +5)
     assert float(p.best_fitness) > float(_fair(p.best_genome)) + 1.0
     assert float(s.best_fitness) < 0.0  # with it, the champion's score is the fair one
 
 
-def test_a_candidate_with_a_non_finite_selection_score_never_becomes_champion():
-    def fair_unless_x0_high(x):
-        return jnp.where(x[:, 0] > 0.4, jnp.nan, _fair(x))
+def test_a_candidate_with_a_non_finite_score_or_fitness_never_becomes_champion():
+    def fit(key, x):  # training drives x0 down; x1 > 0.9 is invalid in training
+        return jnp.where(x[:, 1] > 0.9, jnp.nan, -jnp.sum(x, axis=-1))
+
+    def score(x):  # nan while x0 > 0.4; otherwise prefers x1 high (invalid in training)
+        return jnp.where(x[:, 0] > 0.4, jnp.nan, x[:, 1])
 
     cfg = ga.GAConfig(islands=1, pop=8, select_top=8)
-    step = ga.make_step(cfg, lambda key, x: -jnp.sum(x, axis=-1), select_fn=fair_unless_x0_high)
+    step = ga.make_step(cfg, fit, select_fn=champion.pair(fit, score))
     s = ga.init(KEY, cfg, 3)
     s = s.replace(genomes=s.genomes.at[0, :, 0].set(1.0))  # every candidate scores nan
-    s, m = step(s)
-    assert float(s.best_fitness) == -np.inf and int(s.best_generation) == -1
-    assert float(m.selected) == -np.inf
-    for _ in range(10):  # training drives x0 down: candidates become valid, the champion too
+    for _ in range(2):
         s, m = step(s)
-        assert float(s.best_genome[0]) <= 0.4 or float(s.best_fitness) == -np.inf
+        assert float(s.best_fitness) == -np.inf and int(s.best_generation) == -1
+    for _ in range(12):  # candidates become valid; the champion stays valid in both
+        s, m = step(s)
+        if np.isfinite(float(s.best_fitness)):
+            assert float(s.best_genome[0]) <= 0.4 and float(s.best_genome[1]) <= 0.9
     assert np.isfinite(float(s.best_fitness))
 
 
@@ -324,7 +335,7 @@ def test_selection_needs_a_select_fn_exactly_when_select_top_is_set():
     with pytest.raises(ValueError, match="select_fn"):
         ga.make_step(ga.GAConfig(select_top=2), _lucky)
     with pytest.raises(ValueError, match="select_fn"):
-        ga.make_step(ga.GAConfig(), _lucky, select_fn=_fair)
+        ga.make_step(ga.GAConfig(), _lucky, select_fn=champion.pair(_lucky, _fair))
     with pytest.raises(ValueError, match="select_top"):
         ga.GAConfig(islands=2, pop=4, select_top=9)
 

@@ -229,8 +229,9 @@ def test_select_trials_keep_the_champion_by_the_fixed_score_and_resume_checks_th
     argv = [*TINY, "--select-trials", "1", "--select-top", "3", "--out", str(out)]
     assert tango.main([*argv, "--generations", "6"]) == 0
     rows = _metrics(out / "metrics.jsonl")
-    assert all(r["selected"] is not None and r["selected"] <= r["best_so_far"] for r in rows)
-    assert rows[-1]["best_so_far"] == max(r["selected"] for r in rows)
+    assert rows[0]["selected"] is None  # generation 0's candidates are scored in generation 1
+    assert all(r["selected"] is not None and r["selected"] <= r["best_so_far"] for r in rows[1:])
+    assert rows[-1]["best_so_far"] == max(r["selected"] for r in rows[1:])
     champ = np.load(out / "champion.npz")
     assert (int(champ["select_trials"]), int(champ["select_top"])) == (1, 3)
     # the sphere's select_fn is its own (key-free) fitness: the champion holds that score
