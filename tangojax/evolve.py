@@ -264,7 +264,7 @@ def run(
                 last_print = now
                 first = " (incl. compile)" if gen - start_gen == 1 else ""
                 say(
-                    f"gen {gen}/{generations} best {best:.6g} "
+                    f"gen {gen}/{generations} best {_num(best if math.isfinite(best) else None)} "
                     f"mean {_num(rows[-1]['mean_fitness'])} "
                     f"{(now - tc) / n:.3f} s/gen{first}" + (f", ETA {_hms(eta)}" if timed else "")
                 )
