@@ -85,6 +85,9 @@ def main(argv=None) -> int:
         ax.plot(g, [r["best_fitness"] for r in rows], color=c, label=f"{label} best")
         mean_label = None if many else f"{label} mean"
         ax.plot(g, [r["mean_fitness"] for r in rows], "--", color=c, lw=0.8, label=mean_label)
+        if any(r.get("selected") is not None for r in rows):  # a run with --select-trials
+            sel = [float("nan") if r.get("selected") is None else r["selected"] for r in rows]
+            ax.plot(g, sel, ":", color=c, lw=1.2, label=f"{label} fixed-trial score")
         if args.chain and i:
             ax.axvline(g[0], color="grey", ls=":", lw=0.8)
     ax.set_xlabel("generation (stages end to end)" if args.chain else "generation")

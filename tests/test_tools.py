@@ -67,6 +67,9 @@ def test_plot_evolution(tmp_path, capsys):
         rows = [
             {"generation": g, "best_fitness": b, "mean_fitness": b / 2} for g, b in enumerate(best)
         ]
+        if i == 0:  # a --select-trials run: gen 0's candidates are scored in gen 1
+            for r, sel in zip(rows, (None, 0.3, 0.35), strict=True):
+                r["selected"] = sel
         (d / "metrics.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
         runs.append(str(d))
     png = tmp_path / "f.png"
