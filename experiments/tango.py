@@ -259,7 +259,8 @@ def build_parser() -> argparse.ArgumentParser:
         default=0,
         help="keep the champion by a second score: each generation's --select-top best walk "
         "this many trials, the SAME ones every generation (tangojax.champion); 0 = the best "
-        "training score of any generation (the paper, default)",
+        "training score of any generation (the paper, default). --problem sphere has no "
+        "trials: any value > 0 scores candidates by its own fitness",
     )
     a(
         "--select-top",
@@ -648,7 +649,7 @@ def main(argv: list[str] | None = None) -> int:
         # champion.npz's "fitness" is the selection score when select_trials > 0
         "select_trials": args.select_trials,
         "select_top": cfg.select_top,
-        "select_seed": args.select_seed or 0,
+        "select_seed": run_meta["select.seed"],
     }
     if eval_dict is not None:
         champion_meta["eval_config_json"] = json.dumps(eval_dict)
