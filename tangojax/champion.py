@@ -9,9 +9,9 @@ fixed key) whenever they are scored, and the champion (`GAState.best_genome`) is
 candidate by that score.
 
 A generation's candidates are scored during the NEXT generation's evaluation, in the same call
-(`SelectFn`): on a GPU, a second small batch of walks would cost as much time as the whole
-generation's (a step's time hardly depends on the batch size there). So the champion lags one
-generation: the last generation's candidates are scored when the run is resumed.
+(`SelectFn`): on a GPU a step's time grows little with the batch at these sizes (BENCHMARKS.md),
+so a second, small batch would likely cost nearly a whole generation's time (inferred, not
+measured). So the champion lags one generation: the last candidates are scored on resume.
 """
 
 from __future__ import annotations

@@ -210,16 +210,16 @@ def _init(key: jax.Array, cfg: GAConfig, num_genes: int, seed_genome) -> GAState
     return _strong(state)
 
 
-def _evaluate(fitness_fn: FitnessFn, key, genomes: jax.Array, state, select_fn):
+def _evaluate(fitness_fn: FitnessFn, key, genomes: jax.Array, candidates, select_fn):
     """fitness_fn on all islands at once: (islands, pop, genes) -> sanitised (islands, pop),
-    and with a select_fn the scores of state.candidates from the same call (else None)."""
+    and with a select_fn the scores of `candidates` from the same call (else None)."""
     islands, pop, genes = genomes.shape
     flat = genomes.reshape(islands * pop, genes)
     scores = None
     if select_fn is None:
         fit = fitness_fn(key, flat)
     else:
-        fit, scores = select_fn(key, flat, state.candidates.genomes)
+        fit, scores = select_fn(key, flat, candidates.genomes)
     return valid_fitness(jnp.reshape(fit, (islands, pop))), scores
 
 
@@ -281,7 +281,7 @@ def _paper_step(cfg: GAConfig, fitness_fn: FitnessFn, select_fn=None):
 
         # Generation 0 evaluates the random initial population; later ones breed first.
         genomes = lax.cond(gen > 0, breed, lambda _: state.genomes, None)
-        fitness, scores = _evaluate(fitness_fn, k_eval, genomes, state, select_fn)
+        fitness, scores = _evaluate(fitness_fn, k_eval, genomes, state.candidates, select_fn)
         return _finish(state, genomes, fitness, key, m, scores)
 
     return step
@@ -293,7 +293,7 @@ def _es_step(cfg: GAConfig, fitness_fn: FitnessFn, num_genes: int, select_fn=Non
     def step(state: GAState) -> tuple[GAState, Metrics]:
         key, k_ask, k_eval, k_tell = jax.random.split(jax.random.wrap_key_data(state.key), 4)
         genomes, es_state = es.ask(algo, k_ask, state.es_state)
-        fitness, scores = _evaluate(fitness_fn, k_eval, genomes, state, select_fn)
+        fitness, scores = _evaluate(fitness_fn, k_eval, genomes, state.candidates, select_fn)
         es_state, std = es.tell(algo, k_tell, genomes, fitness, es_state)
         return _finish(state.replace(es_state=es_state), genomes, fitness, key, std, scores)
 

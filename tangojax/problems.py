@@ -97,7 +97,4 @@ def biped(eval_cfg=None, *, mesh=None, **overrides):
 def biped_select(eval_cfg, trials: int, seed: int = 0, *, mesh=None):
     """-> the biped's `tangojax.champion.SelectFn`: a generation and the previous one's
     candidates in one batch of walks (`tangojax.fitness.make_select_fn`)."""
-    fitness = _fitness_module()
-    if mesh is None:
-        return fitness.make_select_fn(eval_cfg, trials, seed)
-    return fitness.make_select_fn(eval_cfg, trials, seed, mesh=mesh)
+    return _fitness_module().make_select_fn(eval_cfg, trials, seed, mesh=mesh)
