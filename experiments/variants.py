@@ -5,7 +5,9 @@
 
 Row 0 is the genome as given; each --set is one more row. A --set assigns physical values (the
 units of tangojax.controller.GENE_TABLE and tangojax.body.GENE_TABLE) to named genes; an index
-picks one entry of a vector field, no index sets them all. Prints seconds up, steps, reflex
+picks one entry of a vector field, no index sets them all. The per-neuron fields tau and gain
+take the neuron's name, e.g. "gain[AV]=2" (their numeric index counts controller.EVOLVED, which
+has no WIN: gain[6] is AV). Prints seconds up, steps, reflex
 pulses and seconds with both feet in the air (hops) per push speed, means over --trials keys
 (for reading why a genome falls: results/EVOLUTION.md).
 
@@ -91,7 +93,8 @@ def main(argv=None) -> int:
         action="append",
         default=[],
         metavar="NAME[i]=V,...",
-        help="one variant: physical gene values (repeat for more variants)",
+        help="one variant: physical gene values, e.g. 'w_knee[0]=-1,gain[AV]=2' (repeat for "
+        "more variants)",
     )
     p.add_argument(
         "--velocities",

@@ -11,7 +11,11 @@ import numpy as np
 
 from tangojax import body, controller, sim
 
-_ASSIGN = re.compile(r"^\s*([a-z_]+)(?:\[(\d+)\])?\s*=\s*(\S+)\s*$")
+_ASSIGN = re.compile(r"^\s*([a-z_]+)(?:\[(\w+)\])?\s*=\s*(\S+)\s*$")
+# tau and gain have one gene per evolved neuron, in controller.EVOLVED order: gene tau[6] is AV,
+# whose neuron index (controller.AV) is 7. Naming the neuron, tau[AV], avoids that off-by-one.
+PER_NEURON = ("tau", "gain")
+EVOLVED_NAMES = tuple(controller.NEURON_NAMES[n] for n in controller.EVOLVED)
 WIRING_KEYS = tuple(f.name for f in dataclasses.fields(controller.Wiring))  # eval_<key> in .npz
 WALK_KEYS = (*WIRING_KEYS, "max_flight_s")  # what `walk_settings` reads (and lets override)
 
@@ -117,11 +121,29 @@ def gene_slots() -> dict:
 
 
 def gene_names() -> list[str]:
-    """One name per gene, in genome order: a field, or `field[i]` for an entry of a vector field."""
+    """One name per gene, in genome order: a field, `field[i]` for an entry of a vector field, or
+    `tau[NEURON]` / `gain[NEURON]` (e.g. `gain[AV]`) for the per-neuron fields."""
     names = []
     for name, (_, size, *_rest) in gene_slots().items():
-        names += [f"{name}[{i}]" for i in range(size)] if size > 1 else [name]
+        if name in PER_NEURON:
+            names += [f"{name}[{n}]" for n in EVOLVED_NAMES]
+        else:
+            names += [f"{name}[{i}]" for i in range(size)] if size > 1 else [name]
     return names
+
+
+def _entry(name: str, idx: str, size: int) -> int:
+    """The entry `idx` of field `name`: a position (0-based), or a neuron name for tau/gain."""
+    if idx.isdigit():
+        if int(idx) >= size:
+            raise ValueError(f"{name} has {size} entries, index {idx} is out of range")
+        return int(idx)
+    if name in PER_NEURON and idx.upper() in EVOLVED_NAMES:
+        return EVOLVED_NAMES.index(idx.upper())
+    if name in PER_NEURON:
+        raise ValueError(f"{name}[{idx}]: {idx} is not an evolved neuron "
+                         f"({', '.join(EVOLVED_NAMES)})")  # fmt: skip
+    raise ValueError(f"{name}[{idx}]: the index must be a number below {size}")
 
 
 def physical_value(genes, index: int) -> float:
@@ -133,8 +155,9 @@ def physical_value(genes, index: int) -> float:
 
 
 def apply_set(genes, text: str) -> np.ndarray:
-    """A copy of `genes` with physical values assigned, e.g. "w_knee[1]=-1, tau=2" (units of the
-    GENE_TABLEs; an index picks one entry, none the whole field); ValueError names the fault."""
+    """A copy of `genes` with physical values assigned, e.g. "w_knee[1]=-1, gain[AV]=2, tau=2"
+    (units of the GENE_TABLEs; an index, or a neuron name for tau and gain, picks one entry,
+    none the whole field); ValueError names the fault."""
     slots = gene_slots()
     out = np.array(genes, np.float64)
     for part in text.split(","):
@@ -151,9 +174,7 @@ def apply_set(genes, text: str) -> np.ndarray:
             raise ValueError(f"{value!r} is not a number") from None
         if not min(lo, hi) <= v <= max(lo, hi):
             raise ValueError(f"{name}={v:g} is outside its range [{lo:g}, {hi:g}]")
-        if idx is not None and int(idx) >= size:
-            raise ValueError(f"{name} has {size} entries, index {idx} is out of range")
         g = controller.value_to_gene(v, lo, hi, log)
-        sel = slice(start, start + size) if idx is None else start + int(idx)
+        sel = slice(start, start + size) if idx is None else start + _entry(name, idx, size)
         out[sel] = g
     return out.astype(np.float32)

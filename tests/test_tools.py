@@ -117,10 +117,18 @@ def test_variant_genes_map_physical_values():
     assert float(body.from_genes(g[: body.NUM_GENES]).leg_length_m) == pytest.approx(0.25)
     names = genome.gene_names()  # physical_value reads back what apply_set wrote
     assert len(names) == g.size and names[0] == body.GENE_TABLE[0][0]
-    for name, want in (("w_knee[0]", -1.0), ("tau[3]", 2.0), ("leg_length_m", 0.25)):
+    for name, want in (("w_knee[0]", -1.0), ("tau[HV]", 2.0), ("leg_length_m", 0.25)):
         assert genome.physical_value(g, names.index(name)) == pytest.approx(want, rel=1e-5)
+    # tau/gain entries follow controller.EVOLVED (no WIN): gene gain[6] is the AV neuron (index 7)
+    g = genome.apply_set(g0, "gain[AV]=2.5")
+    np.testing.assert_array_equal(genome.apply_set(g0, "gain[6]=2.5"), g)
+    gain = np.asarray(controller.from_genes(g[body.NUM_GENES :]).gain)
+    assert gain[controller.AV] == pytest.approx(2.5, rel=1e-5)
+    assert np.count_nonzero(g != g0) == 1 and gain[controller.FWD] == pytest.approx(1.0, rel=1e-5)
+    assert genome.physical_value(g, names.index("gain[AV]")) == pytest.approx(2.5, rel=1e-5)
     for bad, why in (("w_knee[2]=1", "index 2"), ("w_knee=9", "outside"), ("nope=1", "unknown"),
-                     ("w_knee", "NAME=VALUE")):  # fmt: skip
+                     ("w_knee", "NAME=VALUE"), ("gain[WIN]=1", "not an evolved neuron"),
+                     ("w_knee[AV]=1", "must be a number")):  # fmt: skip
         with pytest.raises(ValueError, match=why):
             genome.apply_set(g0, bad)
 
