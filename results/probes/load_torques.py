@@ -2,8 +2,9 @@
 
     python results/probes/load_torques.py > results/probes/load_torques.txt   # ~2 min on CPU
 
-For each genome (the champion, G4 generation 265, and the champion with the ankle's cap raised
-to 150 / 200 N·m and the AV neuron's gain lowered by the same factor, so that the ankle's
+For each genome (G4 generations 201 and 265, the champions before and since session 12, and
+generation 201 with the ankle's cap raised to 150 / 200 N·m and the AV neuron's gain lowered
+by the same factor, so that the ankle's
 small-signal stiffness T·g·|w| is unchanged), walks of 10 s at 0.25 m/s with loads of 0–200 %
 of its body mass, one key each, all in one vmapped call per wiring. Per joint (both legs
 pooled, steps before the fall only): the 99th percentile of |τ| and the share of time within
@@ -60,10 +61,10 @@ def probe(label, g, settings, base):
 def main():
     base = body.base_model()
     for label, path, ankle in (
-        ("champion (G4 generation 201)", "results/champion.npz", None),
+        ("G4 generation 201", "results/probes/g4_gen201.npz", None),
         ("G4 generation 265", "results/probes/g4_gen265.npz", None),
-        ("champion, ankle cap 150, gain[AV] x 2/3", "results/champion.npz", 150.0),
-        ("champion, ankle cap 200, gain[AV] x 1/2", "results/champion.npz", 200.0),
+        ("generation 201, ankle cap 150, gain[AV] x 2/3", "results/probes/g4_gen201.npz", 150.0),
+        ("generation 201, ankle cap 200, gain[AV] x 1/2", "results/probes/g4_gen201.npz", 200.0),
     ):
         probe(label, *variant(path, ankle), base)
 
