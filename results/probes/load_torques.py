@@ -4,14 +4,12 @@
 
 For each genome (G4 generations 201 and 265, the champions before and since session 12, and
 generation 201 with the ankle's cap raised to 150 / 200 N·m and the AV neuron's gain lowered
-by the same factor, so that the ankle's
-small-signal stiffness T·g·|w| is unchanged), walks of 10 s at 0.25 m/s with loads of 0–200 %
+by the same factor, so that the ankle's small-signal stiffness T·g·|w| is unchanged: the files
+of results/probes/ankle_variants.py), walks of 10 s at 0.25 m/s with loads of 0–200 %
 of its body mass, one key each, all in one vmapped call per wiring. Per joint (both legs
 pooled, steps before the fall only): the 99th percentile of |τ| and the share of time within
 5 % of the motor's top torque per unit activation (100 N·m; the ankle's as wired).
 """
-
-import dataclasses
 
 import jax
 import jax.numpy as jnp
@@ -24,21 +22,17 @@ SECONDS = 10.0
 VELOCITY_M_S = 0.25
 
 
-def variant(path: str, ankle_nm: float | None = None):
+def variant(path: str):
+    """Genes and walk settings (the ankle cap included) as the genome file records them."""
     g, meta = genome.load(path)
-    settings = genome.walk_settings(meta)
-    if ankle_nm is not None:  # raise the cap, keep the small-signal stiffness
-        av = float(np.asarray(controller.from_genes(g[body.NUM_GENES :]).gain)[controller.AV])
-        g = genome.apply_set(g, f"gain[AV]={av * controller.T_SCALE_NM[2] / ankle_nm:.6f}")
-        settings["wiring"] = dataclasses.replace(settings["wiring"], ankle_torque_nm=ankle_nm)
-    return g, settings
+    return g, genome.walk_settings(meta)
 
 
 def probe(label, g, settings, base):
     cfg = sim.SimConfig(seconds=SECONDS, record_every=1, early_exit=False, **settings)
     genes = jnp.asarray(g, jnp.float32)
     mass = float(sim.body_mass_kg(genes))
-    load_kg = mass * jnp.asarray(LOADS_PCT, jnp.float32) / 100.0
+    load_kg = sim.load_kg(genes, jnp.asarray(LOADS_PCT, jnp.float32))
     key = jax.random.PRNGKey(11)
     sc = jax.vmap(lambda kg: sim.scenario(genes, key, VELOCITY_M_S, load_kg=kg))(load_kg)
     res, tr = jax.jit(jax.vmap(lambda s: sim.rollout(base, s, cfg)))(sc)
@@ -60,13 +54,13 @@ def probe(label, g, settings, base):
 
 def main():
     base = body.base_model()
-    for label, path, ankle in (
-        ("G4 generation 201", "results/probes/g4_gen201.npz", None),
-        ("G4 generation 265", "results/probes/g4_gen265.npz", None),
-        ("generation 201, ankle cap 150, gain[AV] x 2/3", "results/probes/g4_gen201.npz", 150.0),
-        ("generation 201, ankle cap 200, gain[AV] x 1/2", "results/probes/g4_gen201.npz", 200.0),
+    for label, path in (
+        ("G4 generation 201", "results/probes/g4_gen201.npz"),
+        ("G4 generation 265", "results/probes/g4_gen265.npz"),
+        ("gen 201, ankle cap 150, gain[AV] x 2/3", "results/probes/g201_ankle150_gainAV.npz"),
+        ("gen 201, ankle cap 200, gain[AV] x 1/2", "results/probes/g201_ankle200_gainAV.npz"),
     ):
-        probe(label, *variant(path, ankle), base)
+        probe(label, *variant(path), base)
 
 
 if __name__ == "__main__":
