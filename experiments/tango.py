@@ -65,6 +65,7 @@ EVAL_FLAGS = {
     "knee_extend_rad_s": "--knee-extend-rad-s",
     "push_off_deadzone": "--push-off-deadzone",
     "ankle_torque_nm": "--ankle-torque-nm",
+    "hip_torque_nm": "--hip-torque-nm",
     "max_flight_s": "--max-flight-s",
     "direction_score": "--direction-score",
     "min_speed_m_s": "--min-speed-m-s",
@@ -84,6 +85,7 @@ LATER_EVAL_DEFAULTS = {
     "eval.max_load_pct": 0.0,
     "eval.push_off_deadzone": 0.0,
     "eval.ankle_torque_nm": 100.0,
+    "eval.hip_torque_nm": 100.0,
     "select.trials": 0,  # champion selection (tangojax.champion) came later: runs had none
     "select.seed": 0,
 }  # min/max_speed_m_s were EvalConfig fields from the start, so every checkpoint records them
@@ -212,6 +214,13 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="biped: the ankle motor's top torque in N·m per unit activation, "
         f"{limits.text('ankle_torque_nm')} (default 100; controller.Wiring)",
+    )
+    a(
+        "--hip-torque-nm",
+        type=wiring_value("hip_torque_nm"),
+        default=None,
+        help="biped: the hip motor's top torque in N·m per unit activation of HT, "
+        f"{limits.text('hip_torque_nm')} (default 100; controller.Wiring)",
     )
     a(
         "--max-flight-s",

@@ -59,9 +59,9 @@ def add_load_flag(p: argparse.ArgumentParser) -> None:
 
 def add_walk_flags(p: argparse.ArgumentParser) -> None:
     """--knee-pressure / --knee-extend-rad-s / --push-off-deadzone / --ankle-torque-nm /
-    --max-flight-s: override the walk settings that a genome file records (controller.Wiring
-    and the hop limit; tango.py writes them into champion.npz). `walk_flags(args)` collects
-    them for `genome.walk_settings`."""
+    --hip-torque-nm / --max-flight-s: override the walk settings that a genome file records
+    (controller.Wiring and the hop limit; tango.py writes them into champion.npz).
+    `walk_flags(args)` collects them for `genome.walk_settings`."""
     p.add_argument(
         "--knee-pressure",
         choices=("always", "stance"),
@@ -77,6 +77,9 @@ def add_walk_flags(p: argparse.ArgumentParser) -> None:
                    "only (default: as the genome file records, else 0)")  # fmt: skip
     p.add_argument("--ankle-torque-nm", type=wiring_value("ankle_torque_nm"), default=None,
                    help="the ankle motor's top torque, N·m per unit activation (default: as "
+                   "the genome file records, else 100)")  # fmt: skip
+    p.add_argument("--hip-torque-nm", type=wiring_value("hip_torque_nm"), default=None,
+                   help="the hip motor's top torque, N·m per unit activation of HT (default: as "
                    "the genome file records, else 100)")  # fmt: skip
     p.add_argument("--max-flight-s", type=positive_float, default=None,
                    help="a walk ends as a fall when both feet stay in the air longer than this "

@@ -85,6 +85,10 @@ class Wiring:
     # also the ankle's spring (T·g·|w_i| N·m/rad), so a genome evolved at one scale walks
     # differently at another. Carrying 110 % of its mass, G4's ankle peaks at 95.7 N·m (session 9).
     ankle_torque_nm: float = T_SCALE_NM[2]
+    # the hip motor's top torque per unit activation of HT (N·m): torque = T·|activation of HT|
+    # (e). Its speed comes from HV, so T caps how hard the stance hip can hold the torso and the
+    # swing hip can throw the leg, not where either aims.
+    hip_torque_nm: float = T_SCALE_NM[0]
 
     def validate(self) -> None:
         """Raise ValueError naming the offending field."""
@@ -220,7 +224,8 @@ def commands(params: ControllerParams, state: ControllerState, wiring: Wiring = 
     if wiring.knee_extend_rad_s != V_SCALE_RAD_S[1]:  # knee + = flexed: extension is v < 0
         knee = v[:, 1]
         v = v.at[:, 1].set(jnp.where(knee < 0, velocity[:, 1] * wiring.knee_extend_rad_s, knee))
-    t_scale = jnp.asarray((*T_SCALE_NM[:2], wiring.ankle_torque_nm), jnp.float32)
+    t_scale = jnp.asarray((wiring.hip_torque_nm, T_SCALE_NM[1], wiring.ankle_torque_nm),
+                          jnp.float32)  # fmt: skip
     return Commands(v_desired_rad_s=v, max_torque_nm=t_scale * torque)
 
 

@@ -38,6 +38,7 @@ class EvalConfig:
     knee_extend_rad_s: float = controller.PAPER.knee_extend_rad_s
     push_off_deadzone: float = controller.PAPER.push_off_deadzone
     ankle_torque_nm: float = controller.PAPER.ankle_torque_nm
+    hip_torque_nm: float = controller.PAPER.hip_torque_nm
     max_flight_s: float = float("inf")  # sim.SimConfig.max_flight_s: a longer hop is a fall
     # how a trial's forward and backward walks combine: "worse" (the paper's §5.1 step 4), "mean",
     # or one direction only ("forward", "backward": a curriculum stage; both are still walked)

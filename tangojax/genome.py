@@ -106,6 +106,8 @@ def describe(settings: dict) -> str:
     extra = f", push-off dead zone ±{w.push_off_deadzone:g}" if w.push_off_deadzone else ""
     if w.ankle_torque_nm != controller.PAPER.ankle_torque_nm:
         extra += f", ankle torque {w.ankle_torque_nm:g} N·m"
+    if w.hip_torque_nm != controller.PAPER.hip_torque_nm:
+        extra += f", hip torque {w.hip_torque_nm:g} N·m"
     return (f"knee pressure {w.knee_pressure}, knee extension {w.knee_extend_rad_s:g} rad/s"
             f"{extra}, hop limit {settings['max_flight_s']:g} s")  # fmt: skip
 

@@ -11,6 +11,7 @@ WIRING_RANGES = {
     "knee_extend_rad_s": (0.0, 10.0, True, False),  # rad/s; 10 = V_SCALE_RAD_S of the knee
     "push_off_deadzone": (0.0, 1.0, False, True),  # of the COM output, a tanh in (−1, 1)
     "ankle_torque_nm": (0.0, 1000.0, True, False),  # N·m per unit activation
+    "hip_torque_nm": (0.0, 1000.0, True, False),  # N·m per unit activation of HT
 }
 
 

@@ -269,6 +269,24 @@ def test_ankle_torque_scale_moves_the_ankle_cap_only():
             controller.Wiring(ankle_torque_nm=bad).validate()
 
 
+def test_hip_torque_scale_moves_the_hip_cap_only():
+    """Wiring(hip_torque_nm=T): the hip's top torque is T·|activation of HT| instead of 100·|a|;
+    knee and ankle, and every desired velocity, stay as they were."""
+    st = controller.init_state(jax.random.PRNGKey(0))
+    st = st.replace(y=st.y.at[:, C.HT].set(jnp.asarray([0.4, -1.5])))  # one linear, one saturated
+    paper = controller.commands(P, st)
+    strong = controller.commands(P, st, controller.Wiring(hip_torque_nm=250.0))
+    a_ht = np.tanh(np.asarray(P.gain[C.HT]) * np.array([0.4, -1.5]))
+    np.testing.assert_allclose(np.asarray(paper.max_torque_nm[:, 0]), 100 * np.abs(a_ht), rtol=1e-5)
+    np.testing.assert_allclose(np.asarray(strong.max_torque_nm[:, 0]), 250 * np.abs(a_ht),
+                               rtol=1e-5)  # fmt: skip
+    np.testing.assert_array_equal(strong.max_torque_nm[:, 1:], paper.max_torque_nm[:, 1:])
+    np.testing.assert_array_equal(strong.v_desired_rad_s, paper.v_desired_rad_s)
+    for bad in (0.0, 1001.0):
+        with pytest.raises(ValueError, match="hip_torque_nm"):
+            controller.Wiring(hip_torque_nm=bad).validate()
+
+
 def test_wiring_ranges_are_one_table_for_the_validator_and_the_flags():
     """limits.WIRING_RANGES decides for Wiring.validate and cli.wiring_value (walk.py & co.,
     tango.py) alike, at both ends of every range."""
@@ -316,6 +334,9 @@ def test_wiring_is_read_from_genome_metadata_and_validated():
     assert "ankle torque 250 N·m" in genome.describe(
         genome.walk_settings({}, ankle_torque_nm=250.0)
     )
+    assert genome.wiring({"eval_hip_torque_nm": 250.0}).hip_torque_nm == 250.0
+    assert genome.wiring({}).hip_torque_nm == 100.0  # genome files from before the switch
+    assert "hip torque 250 N·m" in genome.describe(genome.walk_settings({}, hip_torque_nm=250.0))
     assert genome.wiring(meta, push_off_deadzone=0.2).push_off_deadzone == 0.2
     for bad in ({"eval_knee_pressure": "swing"}, {"eval_knee_extend_rad_s": 0.0}):
         with pytest.raises(ValueError, match="knee_"):

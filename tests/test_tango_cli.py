@@ -175,6 +175,8 @@ def tango():
         (["--push-off-deadzone", "1"], "--push-off-deadzone"),
         (["--ankle-torque-nm", "0"], "--ankle-torque-nm"),
         (["--ankle-torque-nm", "1001"], "--ankle-torque-nm"),
+        (["--hip-torque-nm", "0"], "--hip-torque-nm"),
+        (["--hip-torque-nm", "1001"], "--hip-torque-nm"),
         (["--mutation-prob", "0"], "--mutation-prob"),
         (["--max-flight-s", "0"], "--max-flight-s"),
         (["--max-flight-s", "0.05"], "--max-flight-s"),  # sphere has no walks
