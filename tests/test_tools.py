@@ -1,6 +1,6 @@
 """The single-genome tools and helpers of experiments/: walk.py, walk_trace.py, variants.py,
-plot_evolution.py, accuracy.py. In-process, tiny walks; each walk compiles one rollout (≈ 15 s on a
-CPU)."""
+climb.py, plot_evolution.py, accuracy.py. In-process, tiny walks; each walk compiles one rollout
+(≈ 15 s on a CPU)."""
 
 import json
 import sys
@@ -12,6 +12,7 @@ EXP = Path(__file__).resolve().parents[1] / "experiments"
 sys.path.insert(0, str(EXP))
 
 import accuracy  # noqa: E402
+import climb  # noqa: E402
 import plot_evolution  # noqa: E402
 import variants  # noqa: E402
 import walk  # noqa: E402
@@ -192,5 +193,34 @@ def test_variants_rows_nudges_and_bad_input(capsys):
     for bad, flag in ((["--set", "w_knee=9"], "--set"), (["--nudge", "1"], "--nudge")):
         with pytest.raises(SystemExit) as e:
             variants.main(bad)
+        assert e.value.code == 2
+        one_line_error(capsys, flag)
+
+
+def test_climb_keeps_the_best_nudge_that_loses_no_speed(capsys):
+    import numpy as np
+
+    v, loads = climb.conditions([-0.1, 0.1], [150, 200], 0.25)
+    assert v == [-0.1, 0.1, 0.25, 0.25] and loads == [0, 0, 150, 200]
+    # (variant, condition, trial) seconds up of 4 s walks: row 0 is the current genome
+    up = np.array([
+        [[4, 4], [4, 4], [2, 3], [1, 1]],  # current: 0.25 of the loads' time at the worst trial
+        [[4, 4], [4, 4], [4, 4], [4, 4]],  # best, but the scores say it loses no speed: kept
+        [[4, 4], [4, 3], [4, 4], [4, 4]],  # as good loaded, but one unloaded trial shorter
+        [[4, 4], [4, 4], [3, 4], [2, 2]],  # better than row 0, worse than row 1
+    ], float)  # fmt: skip
+    score, speeds = climb.scores(up, 4.0, 2)
+    np.testing.assert_allclose(score, [(2 + 0.5 + 0.25) / 4, 1, (1 + 0.75 + 2) / 4, 3.25 / 4])
+    np.testing.assert_array_equal(speeds, [[4, 4], [4, 4], [4, 3], [4, 4]])
+    assert climb.choose(score, speeds, 3) == 0  # nudge 0 is row 1
+    up[1, 0, 1] = 3.9  # row 1 now loses 0.1 s unloaded: refused, row 3 is the best allowed
+    score, speeds = climb.scores(up, 4.0, 2)
+    assert climb.choose(score, speeds, 3) == 2
+    assert climb.choose(score[[0, 2]], speeds[[0, 2]], 1) is None  # loses a speed: none kept
+    same = np.repeat(up[:1], 3, axis=0)
+    assert climb.choose(*climb.scores(same, 4.0, 2), 2) is None  # no better: stop
+    for bad, flag in ((["--nudge", "1"], "--nudge"), (["--trials", "0"], "--trials")):
+        with pytest.raises(SystemExit) as e:
+            climb.main(["--genome", "handset", "--out", "/nonexistent/x", *bad])
         assert e.value.code == 2
         one_line_error(capsys, flag)
