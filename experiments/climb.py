@@ -15,7 +15,8 @@ apart from the test scripts' (velocity.py, load.py: seed 0) so the tests stay un
 
 Writes to --out after every kept step (atomically): genome.npz (the current genome, its walk
 settings recorded as tango.py records them) and climb.json (every step: gene, from → to, score,
-seconds up per condition).
+seconds up per condition). It stops after --steps kept steps, when no nudge beats the genome,
+or when the genome's worst trial is up the whole walk in every condition (score 1).
 """
 
 from __future__ import annotations
@@ -175,6 +176,9 @@ def main(argv=None) -> int:
         tmp = out / ".climb.json.tmp"
         tmp.write_text(json.dumps(log, indent=1))
         tmp.replace(out / "climb.json")
+        if score[1 + j] >= 1.0 - 1e-6:  # up the whole time everywhere: no nudge can score higher
+            print("every condition's worst trial is up the whole walk: stop")
+            break
     return 0
 
 

@@ -251,40 +251,25 @@ def test_push_off_deadzone_silences_a_small_com_and_shifts_a_large_one():
         controller.Wiring(push_off_deadzone=1.0).validate()
 
 
-def test_ankle_torque_scale_moves_the_ankle_cap_only():
-    """Wiring(ankle_torque_nm=T): the ankle's top torque is T·|activation| instead of 100·|a|;
-    hip and knee, and every desired velocity, stay as they were."""
+@pytest.mark.parametrize("field, neuron, joint", [("ankle_torque_nm", C.AV, 2),
+                                                   ("hip_torque_nm", C.HT, 0)])  # fmt: skip
+def test_torque_scale_moves_its_joints_cap_only(field, neuron, joint):
+    """Wiring(ankle_torque_nm=T) / Wiring(hip_torque_nm=T): that joint's top torque is
+    T·|activation| of its neuron (AV, HT) instead of 100·|a|; the other joints, and every
+    desired velocity, stay as they were."""
     st = controller.init_state(jax.random.PRNGKey(0))
-    st = st.replace(y=st.y.at[:, C.AV].set(jnp.asarray([0.4, -1.5])))  # one linear, one saturated
+    st = st.replace(y=st.y.at[:, neuron].set(jnp.asarray([0.4, -1.5])))  # linear, saturated
     paper = controller.commands(P, st)
-    strong = controller.commands(P, st, controller.Wiring(ankle_torque_nm=250.0))
-    a_av = np.tanh(np.asarray(P.gain[C.AV]) * np.array([0.4, -1.5]))
-    np.testing.assert_allclose(np.asarray(paper.max_torque_nm[:, 2]), 100 * np.abs(a_av), rtol=1e-5)
-    np.testing.assert_allclose(np.asarray(strong.max_torque_nm[:, 2]), 250 * np.abs(a_av),
-                               rtol=1e-5)  # fmt: skip
-    np.testing.assert_array_equal(strong.max_torque_nm[:, :2], paper.max_torque_nm[:, :2])
+    strong = controller.commands(P, st, controller.Wiring(**{field: 250.0}))
+    a = np.abs(np.tanh(np.asarray(P.gain[neuron]) * np.array([0.4, -1.5])))
+    np.testing.assert_allclose(np.asarray(paper.max_torque_nm[:, joint]), 100 * a, rtol=1e-5)
+    np.testing.assert_allclose(np.asarray(strong.max_torque_nm[:, joint]), 250 * a, rtol=1e-5)
+    others = [j for j in range(3) if j != joint]
+    np.testing.assert_array_equal(strong.max_torque_nm[:, others], paper.max_torque_nm[:, others])
     np.testing.assert_array_equal(strong.v_desired_rad_s, paper.v_desired_rad_s)
     for bad in (0.0, 1001.0):
-        with pytest.raises(ValueError, match="ankle_torque_nm"):
-            controller.Wiring(ankle_torque_nm=bad).validate()
-
-
-def test_hip_torque_scale_moves_the_hip_cap_only():
-    """Wiring(hip_torque_nm=T): the hip's top torque is T·|activation of HT| instead of 100·|a|;
-    knee and ankle, and every desired velocity, stay as they were."""
-    st = controller.init_state(jax.random.PRNGKey(0))
-    st = st.replace(y=st.y.at[:, C.HT].set(jnp.asarray([0.4, -1.5])))  # one linear, one saturated
-    paper = controller.commands(P, st)
-    strong = controller.commands(P, st, controller.Wiring(hip_torque_nm=250.0))
-    a_ht = np.tanh(np.asarray(P.gain[C.HT]) * np.array([0.4, -1.5]))
-    np.testing.assert_allclose(np.asarray(paper.max_torque_nm[:, 0]), 100 * np.abs(a_ht), rtol=1e-5)
-    np.testing.assert_allclose(np.asarray(strong.max_torque_nm[:, 0]), 250 * np.abs(a_ht),
-                               rtol=1e-5)  # fmt: skip
-    np.testing.assert_array_equal(strong.max_torque_nm[:, 1:], paper.max_torque_nm[:, 1:])
-    np.testing.assert_array_equal(strong.v_desired_rad_s, paper.v_desired_rad_s)
-    for bad in (0.0, 1001.0):
-        with pytest.raises(ValueError, match="hip_torque_nm"):
-            controller.Wiring(hip_torque_nm=bad).validate()
+        with pytest.raises(ValueError, match=field):
+            controller.Wiring(**{field: bad}).validate()
 
 
 def test_wiring_ranges_are_one_table_for_the_validator_and_the_flags():
