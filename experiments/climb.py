@@ -152,9 +152,8 @@ def main(argv=None) -> int:
         rows = [current] + rows + [current] * (n - 1 - len(rows))
         up = walk(rows)
         score, speeds = scores(up, args.seconds, len(args.velocities))
-        here = {"score": float(score[0]), "worst_up_s": up[0].min(axis=1).tolist()}
         if step == 0:
-            log["start"] = here
+            log["start"] = {"score": float(score[0]), "worst_up_s": up[0].min(axis=1).tolist()}
         print(f"step {step}: score {score[0]:.4f}, worst up s "
               f"{' '.join(f'{x:5.2f}' for x in up[0].min(axis=1))} "
               f"({time.perf_counter() - t0:.0f} s)", flush=True)  # fmt: skip
