@@ -117,6 +117,7 @@ def main(argv=None) -> int:
 
     import jax
     import jax.numpy as jnp
+    from _common import trial_keys
     from variants import nudge_rows
 
     from tangojax import sim
@@ -125,7 +126,7 @@ def main(argv=None) -> int:
     c, k, n_genes = len(v), args.trials, len(g0)
     n = 2 * n_genes + 1  # fixed batch: a gene at a bound repeats row 0, so nothing recompiles
     run = sim.make_batched_rollout(sim.SimConfig(seconds=args.seconds, **settings))
-    keys = jnp.tile(jax.random.split(jax.random.PRNGKey(args.seed), k), (n * c, 1))
+    keys = jnp.tile(trial_keys(args.seed, k), (n * c, 1))  # the same k keys everywhere
     v_b = jnp.tile(jnp.repeat(jnp.asarray(v, jnp.float32), k), n)
     pct_b = jnp.tile(jnp.repeat(jnp.asarray(loads, jnp.float32), k), n)
 
