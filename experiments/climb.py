@@ -17,6 +17,16 @@ Writes to --out after every kept step (atomically): genome.npz (the current geno
 settings recorded as tango.py records them) and climb.json (every step: gene, from → to, score,
 seconds up per condition). It stops after --steps kept steps, when no nudge beats the genome,
 or when the genome's worst trial is up the whole walk in every condition (score 1).
+
+With --torque-load P it climbs toward Fig. 6's torque ratio instead (session 14): two more
+conditions walk at --load-velocity with 0 % and P % loads, and a variant's ratio is its mean
+torque per metre walked (∫Σ|τ|dt / distance) at P % over that at 0 % (lower is better). The
+nudge kept is the one of lowest ratio among those that stay up in every condition as long as the
+current genome, lower the loaded torque per metre by > 0.1 % and keep the unloaded one at most
+the start genome's (`torque_ranked`): the ratio falls by carrying the load more cheaply, never by
+walking unloaded dearer. --combine K then walks the best K such nudges applied together (2, 3, …
+of them, one batched call) and keeps the best of those if it beats the single one. It stops when
+no nudge may be kept.
 """
 
 from __future__ import annotations
@@ -58,6 +68,79 @@ def scores(up_s, seconds: float, n_speeds: int):
     return (worst / seconds).mean(axis=1), worst[:, :n_speeds]
 
 
+def torque_per_m(torque_nms, distance_m):
+    """(variants, condition) mean over trials of ∫Σ|τ|dt per metre walked, N·m·s/m; inputs
+    (variant, condition, trial). A trial that hardly moved (< 1 cm) counts as infinite."""
+    import numpy as np
+
+    d = np.abs(distance_m)
+    per_m = np.where(d > 0.01, torque_nms / np.maximum(d, 0.01), np.inf)
+    return per_m.mean(axis=2)
+
+
+def torque_ratio(per_m):
+    """(rows,) torque per metre at P % over that at 0 % from `per_m` (rows, 0 % / P %); infinite
+    where either is not finite, so a variant that stood still unloaded never looks thrifty."""
+    import numpy as np
+
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = per_m[:, 1] / per_m[:, 0]
+    return np.where(np.isfinite(per_m).all(axis=1) & (per_m[:, 0] > 0), r, np.inf)
+
+
+def torque_ranked(up_worst, ratio, per_m, start_unloaded: float, n_nudges: int,
+                  min_gain: float = 1e-3):  # fmt: skip
+    """Indices (into the nudges) of those that may be kept in --torque-load mode, lowest `ratio`
+    (rows,) first. One may be kept when every condition's worst trial `up_worst` (rows,
+    conditions) is up at least as long as row 0's (the current genome), its loaded torque per
+    metre `per_m[:, 1]` is lower than row 0's by > `min_gain` (a fraction), its ratio is lower
+    than row 0's, and its unloaded torque per metre `per_m[:, 0]` is at most `start_unloaded`
+    (the climb's first genome's): each kept step carries the load more cheaply, and the ratio is
+    never bought by walking unloaded dearer than at the start."""
+    import numpy as np
+
+    rows = slice(1, 1 + n_nudges)
+    ok = np.all(up_worst[rows] >= up_worst[0] - 1e-6, axis=1)
+    ok &= per_m[rows, 0] <= start_unloaded * (1 + 1e-6)
+    ok &= per_m[rows, 1] < per_m[0, 1] * (1 - min_gain)
+    ok &= ratio[rows] < ratio[0]  # an infinite ratio never passes
+    idx = np.flatnonzero(ok)
+    return [int(i) for i in idx[np.argsort(ratio[rows][idx], kind="stable")]]
+
+
+def choose_torque(up_worst, ratio, per_m, start_unloaded: float, n_nudges: int,
+                  min_gain: float = 1e-3):  # fmt: skip
+    """The first of `torque_ranked` (the nudge of lowest ratio that may be kept), or None."""
+    ranked = torque_ranked(up_worst, ratio, per_m, start_unloaded, n_nudges, min_gain)
+    return ranked[0] if ranked else None
+
+
+def stacks(current, nudges, ranked, most: int) -> tuple[list, list]:
+    """--combine: the first m ≤ `most` nudges of `ranked` applied together, for m = 2, 3, …,
+    one gene each (a gene's second nudge in the ranking is skipped): ([picked], [genes])."""
+    import numpy as np
+
+    picked, rows, g = [], [], np.array(current)
+    for j in ranked:
+        i, d = nudges[j]
+        if len(picked) == most or any(nudges[q][0] == i for q in picked):
+            continue
+        g = g.copy()
+        g[i] = np.clip(g[i] + d, 0.0, 1.0)
+        picked.append(j)
+        if len(picked) > 1:
+            rows.append(g)
+    return picked, rows
+
+
+def torque_record(per_m, row: int) -> dict:
+    """climb.json's torque fields of one row of `per_m` (rows, 0 % / P %); {} without it."""
+    if per_m is None:
+        return {}
+    a, b = (float(x) for x in per_m[row])
+    return {"torque_ratio": b / a, "torque_per_m_0_pct": a, "torque_per_m_load_pct": b}
+
+
 def choose(score, speeds, n_nudges: int) -> int | None:
     """Index (into the nudges) of the one to keep, or None: the best score among the nudges
     whose every unloaded speed's worst trial is at least the current genome's (row 0 of `score`
@@ -97,8 +180,14 @@ def main(argv=None) -> int:
     p.add_argument("--nudge", type=positive_float, default=0.05, metavar="D",
                    help="gene step, genes in [0, 1] (0.05)")  # fmt: skip
     p.add_argument("--steps", type=positive_int, default=5, help="most nudges kept (5)")
+    p.add_argument("--torque-load", type=positive_float, default=None, metavar="P",
+                   help="climb toward a lower torque ratio, P %% against 0 %% load")  # fmt: skip
+    p.add_argument("--combine", type=positive_int, default=1, metavar="K",
+                   help="with --torque-load: also try the best K nudges together (1)")  # fmt: skip
     add_walk_flags(p)
     args = p.parse_args(argv)
+    if args.combine > 1 and args.torque_load is None:
+        fail(PROG, "argument --combine: needs --torque-load")
     if args.nudge >= 1:
         fail(PROG, f"argument --nudge: must be in (0, 1), got {args.nudge:g}")
     out = Path(args.out)
@@ -122,28 +211,42 @@ def main(argv=None) -> int:
 
     from tangojax import sim
 
-    v, loads = conditions(args.velocities, args.loads, args.load_velocity)
+    tq = args.torque_load
+    v, loads = conditions(args.velocities, args.loads + ([] if tq is None else [0.0, tq]),
+                          args.load_velocity)  # fmt: skip
+    if tq is not None:  # conditions() files the 0 % walk among the loads: mark it by position
+        i0, i1 = len(v) - 2, len(v) - 1
     c, k, n_genes = len(v), args.trials, len(g0)
     n = 2 * n_genes + 1  # fixed batch: a gene at a bound repeats row 0, so nothing recompiles
     run = sim.make_batched_rollout(sim.SimConfig(seconds=args.seconds, **settings))
-    keys = jnp.tile(trial_keys(args.seed, k), (n * c, 1))  # the same k keys everywhere
-    v_b = jnp.tile(jnp.repeat(jnp.asarray(v, jnp.float32), k), n)
-    pct_b = jnp.tile(jnp.repeat(jnp.asarray(loads, jnp.float32), k), n)
+
+    def batch(rows_n):  # the same k keys everywhere
+        return (jnp.tile(trial_keys(args.seed, k), (rows_n * c, 1)),
+                jnp.tile(jnp.repeat(jnp.asarray(v, jnp.float32), k), rows_n),
+                jnp.tile(jnp.repeat(jnp.asarray(loads, jnp.float32), k), rows_n))  # fmt: skip
 
     def scenario(g, key, vel, pct):
         return sim.scenario(g, key, vel, 0.0, 0.0, sim.load_kg(g, pct))
 
     make = jax.jit(jax.vmap(scenario))
 
+    batches = {}  # rows → inputs: two batch sizes at most (the scan, --combine), two compiles
+
     def walk(rows):
         genes = jnp.repeat(jnp.asarray(np.stack(rows), jnp.float32), c * k, axis=0)
-        res, _ = jax.device_get(run(make(genes, keys, v_b, pct_b)))
-        return np.asarray(res.seconds_walked).reshape(n, c, k)
+        b = batches.setdefault(len(rows), batch(len(rows)))
+        res, _ = jax.device_get(run(make(genes, *b)))
+        return tuple(np.asarray(x).reshape(len(rows), c, k) for x in
+                     (res.seconds_walked, res.torque_integral_nms, res.distance_m))  # fmt: skip
+
+    def torque_of(torque, dist):
+        per_m = torque_per_m(torque, dist)[:, [i0, i1]]  # (rows, 0 % / P %)
+        return per_m, torque_ratio(per_m)
 
     names = genome.gene_names()
     log = {"genome": args.genome, "velocities_m_s": v, "loads_pct": loads,
            "seconds": args.seconds, "trials": k, "seed": args.seed, "nudge": args.nudge,
-           "command": " ".join(sys.argv), "steps": []}  # fmt: skip
+           "torque_load_pct": tq, "command": " ".join(sys.argv), "steps": []}  # fmt: skip
     current = np.asarray(g0, np.float32)
     print(genome.describe(settings))
     print("conditions: " + " ".join(f"{a:+.2f}@{b:g}%" for a, b in zip(v, loads, strict=True)))
@@ -151,32 +254,67 @@ def main(argv=None) -> int:
         t0 = time.perf_counter()
         nudges, rows = nudge_rows(current, args.nudge)
         rows = [current] + rows + [current] * (n - 1 - len(rows))
-        up = walk(rows)
+        up, torque, dist = walk(rows)
         score, speeds = scores(up, args.seconds, len(args.velocities))
+        if tq is not None:
+            per_m, ratio = torque_of(torque, dist)
         if step == 0:
-            log["start"] = {"score": float(score[0]), "worst_up_s": up[0].min(axis=1).tolist()}
-        print(f"step {step}: score {score[0]:.4f}, worst up s "
+            log["start"] = {"score": float(score[0]), "worst_up_s": up[0].min(axis=1).tolist(),
+                            **torque_record(per_m if tq else None, 0)}  # fmt: skip
+        extra = "" if tq is None else (f", ratio {ratio[0]:.4f} ({per_m[0, 0]:.1f} → "
+                                       f"{per_m[0, 1]:.1f} N·m·s/m)")  # fmt: skip
+        print(f"step {step}: score {score[0]:.4f}{extra}, worst up s "
               f"{' '.join(f'{x:5.2f}' for x in up[0].min(axis=1))} "
               f"({time.perf_counter() - t0:.0f} s)", flush=True)  # fmt: skip
         if step == args.steps:
             break
-        j = choose(score, speeds, len(nudges))
-        if j is None:
-            print("no nudge beats the current genome: stop")
+        if tq is None:
+            j = choose(score, speeds, len(nudges))
+            ranked = [] if j is None else [j]
+        else:
+            if step == 0:
+                start_unloaded = float(per_m[0, 0])
+            ranked = torque_ranked(up.min(axis=2), ratio, per_m, start_unloaded, len(nudges))
+        if not ranked:
+            print("no nudge " + ("beats" if tq is None else "lowers the ratio of")
+                  + " the current genome: stop")  # fmt: skip
             break
-        i, d = nudges[j]
-        before, after = genome.physical_value(current, i), genome.physical_value(rows[1 + j], i)
-        current = np.asarray(rows[1 + j], np.float32)
-        log["steps"].append({"gene": names[i], "index": i, "step": d, "from": before,
-                             "to": after, "score": float(score[1 + j]),
-                             "worst_up_s": up[1 + j].min(axis=1).tolist()})  # fmt: skip
-        print(f"  keep {names[i]} {d:+.3f}: {before:.4g} -> {after:.4g}, score {score[1 + j]:.4f}")
+        kept, new, r = ranked[:1], rows[1 + ranked[0]], 1 + ranked[0]
+        picked, combos = stacks(current, nudges, ranked, args.combine)
+        if combos:  # the best m nudges together, m = 2…K: keep the lowest ratio that may be kept
+            pad = [current] * (args.combine - 1 - len(combos))
+            up2, torque2, dist2 = walk([current, *combos, *pad])
+            per_m2, ratio2 = torque_of(torque2, dist2)
+            best = choose_torque(up2.min(axis=2), ratio2, per_m2, start_unloaded, len(combos), 0)
+            print("  together: " + " ".join(f"{m + 2}:{x:.4f}" for m, x in
+                                            enumerate(ratio2[1 : 1 + len(combos)])))  # fmt: skip
+            if best is not None and ratio2[1 + best] < ratio[r]:
+                kept, new = picked[: best + 2], combos[best]
+                up, score, per_m, ratio, r = (
+                    up2,
+                    scores(up2, args.seconds, 0)[0],
+                    per_m2,
+                    ratio2,
+                    1 + best,
+                )
+        changes = []
+        for j in kept:
+            i, d = nudges[j]
+            before, after = genome.physical_value(current, i), genome.physical_value(new, i)
+            changes.append({"gene": names[i], "index": i, "step": d, "from": before, "to": after})
+        current = np.asarray(new, np.float32)
+        rec = {"score": float(score[r]), "worst_up_s": up[r].min(axis=1).tolist(),
+               **torque_record(per_m if tq else None, r)}  # fmt: skip
+        log["steps"].append(changes[0] | rec if len(changes) == 1 else {"genes": changes} | rec)
+        tail = f", score {score[r]:.4f}" + ("" if tq is None else f", ratio {ratio[r]:.4f}")
+        print("  keep " + ", ".join(f"{x['gene']} {x['step']:+.3f}: {x['from']:.4g} -> "
+                                    f"{x['to']:.4g}" for x in changes) + tail)  # fmt: skip
         out.mkdir(parents=True, exist_ok=True)
         genome.save(str(out / "genome.npz"), current, **(meta | {"climbed_from": args.genome}))
         tmp = out / ".climb.json.tmp"
         tmp.write_text(json.dumps(log, indent=1))
         tmp.replace(out / "climb.json")
-        if score[1 + j] >= 1.0 - 1e-6:  # up the whole time everywhere: no nudge can score higher
+        if tq is None and score[r] >= 1.0 - 1e-6:  # up everywhere: nothing can score higher
             print("every condition's worst trial is up the whole walk: stop")
             break
     return 0

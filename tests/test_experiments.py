@@ -28,6 +28,9 @@ SEED = 3
 TINY = ["--genome", "handset", "--seconds", str(SECONDS), "--seed", str(SEED)]
 CFG = C.sim_config(SECONDS)
 GENES = genome.handset()
+# one worker for the whole file under `-n 2` (pyproject's --dist loadgroup): test_report reads the
+# JSON the script tests write, and the file's one rollout compile is not paid twice
+pytestmark = pytest.mark.xdist_group("experiments")
 
 
 @pytest.fixture(scope="module")

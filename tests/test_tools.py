@@ -219,8 +219,56 @@ def test_climb_keeps_the_best_nudge_that_loses_no_speed(capsys):
     assert climb.choose(score[[0, 2]], speeds[[0, 2]], 1) is None  # loses a speed: none kept
     same = np.repeat(up[:1], 3, axis=0)
     assert climb.choose(*climb.scores(same, 4.0, 2), 2) is None  # no better: stop
-    for bad, flag in ((["--nudge", "1"], "--nudge"), (["--trials", "0"], "--trials")):
+    for bad, flag in (
+        (["--nudge", "1"], "--nudge"),
+        (["--trials", "0"], "--trials"),
+        (["--torque-load", "-5"], "--torque-load"),
+        (["--combine", "3"], "--combine"),
+    ):
         with pytest.raises(SystemExit) as e:
             climb.main(["--genome", "handset", "--out", "/nonexistent/x", *bad])
         assert e.value.code == 2
         one_line_error(capsys, flag)
+
+
+def test_climb_torque_mode_lowers_the_ratio_only_by_the_loaded_torque():
+    import numpy as np
+
+    # (variant, condition, trial): 4 rows, conditions (unloaded 0.1 m/s, 0 %, 200 %), 2 trials
+    torque = np.array([[[9, 9], [100, 300], [400, 600]],
+                       [[9, 9], [200, 200], [300, 300]],
+                       [[9, 9], [200, 200], [200, 200]],
+                       [[9, 9], [0, 10], [50, 50]]], float)  # fmt: skip
+    dist = np.array([[[1, 1], [1, 2], [2, 2]]] * 4, float)
+    dist[3, 1, 0] = 0.001  # hardly moved: that trial, and its mean, count as infinite
+    per_m = climb.torque_per_m(torque, dist)
+    np.testing.assert_allclose(per_m[:3, 1:], [[125, 250], [150, 150], [150, 100]])
+    assert np.isinf(per_m[3, 1])
+    pm = per_m[:, 1:]  # (rows, 0 % / 200 %)
+    ratio = climb.torque_ratio(pm)
+    np.testing.assert_allclose(ratio, [2, 1, 2 / 3, np.inf])  # row 3 stood still unloaded
+    up = np.full((4, 3), 4.0)
+    # rows 1 and 2 carry the load more cheaply but walk unloaded dearer (150) than the start
+    assert climb.torque_ranked(up, ratio, pm, 125.0, 3) == []
+    assert climb.torque_ranked(up, ratio, pm, 150.0, 3) == [1, 0]  # lowest ratio first
+    up[2, 0] = 3.9  # row 2 now falls 0.1 s early in the unloaded walk: row 1 is kept
+    assert climb.choose_torque(up, ratio, pm, 150.0, 3) == 0
+    up[2, 0] = 4.0
+    cheaper_unloaded = pm.copy()
+    cheaper_unloaded[2] = [40, 240]  # ratio 6: loaded 4 % cheaper, but the ratio rises
+    assert climb.torque_ranked(up, climb.torque_ratio(cheaper_unloaded), cheaper_unloaded, 150.0,
+                               3) == [0]  # fmt: skip
+    barely = np.array([[125, 250], [125, 249.9]])  # 0.04 % cheaper loaded: below min_gain
+    assert climb.choose_torque(up[:2], climb.torque_ratio(barely), barely, 125.0, 1) is None
+    assert climb.torque_record(pm, 1) == {
+        "torque_ratio": 1.0,
+        "torque_per_m_0_pct": 150.0,
+        "torque_per_m_load_pct": 150.0,
+    }
+    assert climb.torque_record(None, 1) == {}
+    # --combine: the best nudges applied together, a gene's second nudge skipped
+    nudges = [(0, -0.1), (1, 0.1), (0, 0.1), (2, 0.1)]
+    picked, rows = climb.stacks(np.full(3, 0.5), nudges, [2, 0, 1, 3], 3)
+    assert picked == [2, 1, 3]
+    np.testing.assert_allclose(rows, [[0.6, 0.6, 0.5], [0.6, 0.6, 0.6]])
+    assert climb.stacks(np.full(3, 0.5), nudges, [2], 3) == ([2], [])
