@@ -142,18 +142,35 @@ def over_distance(total: float, walked_m: float, distance_m: float) -> float | N
     return total / walked_m * distance_m if walked_m >= MIN_DISTANCE_M else None
 
 
+JOINTS = ("hip", "knee", "ankle")
+
+
 def walk_row(res, i: int, distance_m: float) -> dict:
     w = C.walk_summary(res, i)
     reached = not w["fell"] and abs(w["distance_m"] - distance_m) <= REACHED_TOLERANCE * distance_m
+    torque = w["torque_integral_nms"] if reached else over_distance(
+        w["torque_integral_nms"], w["distance_m"], distance_m)  # fmt: skip
+    # the same scaling for each joint; both legs together
+    scale = None if torque is None or not w["torque_integral_nms"] else (
+        torque / w["torque_integral_nms"])  # fmt: skip
+    by_joint = w["torque_by_joint_nms"]
     return {
         **w,
         "covered_distance": reached,
         "normalised_per_m": not reached,
-        "torque_over_distance_nms": w["torque_integral_nms"] if reached else
-        over_distance(w["torque_integral_nms"], w["distance_m"], distance_m),
+        "torque_over_distance_nms": torque,
+        "torque_by_joint_over_distance_nms": None if scale is None else {
+            j: (by_joint[k] + by_joint[k + 3]) * scale for k, j in enumerate(JOINTS)},
         "work_over_distance_j": w["mechanical_work_j"] if reached else
         over_distance(w["mechanical_work_j"], w["distance_m"], distance_m),
     }  # fmt: skip
+
+
+def joint_means(rows) -> dict | None:
+    """Mean over the walks of each joint's (both legs') torque over the distance."""
+    rows = [r["torque_by_joint_over_distance_nms"] for r in rows]
+    rows = [r for r in rows if r is not None]
+    return {j: float(np.mean([r[j] for r in rows])) for j in JOINTS} if rows else None
 
 
 def load_level(res, idx, pct: float, load_kg: float, torso_kg: float, distance_m: float):
@@ -163,6 +180,7 @@ def load_level(res, idx, pct: float, load_kg: float, torso_kg: float, distance_m
     return {
         "load_pct": pct, "load_kg": load_kg, "torso_mass_kg": torso_kg,
         "torque_over_distance_nms": mean_or_none([r["torque_over_distance_nms"] for r in rows]),
+        "torque_by_joint_over_distance_nms": joint_means(rows),
         "work_over_distance_j": mean_or_none([r["work_over_distance_j"] for r in rows]),
         "mean_distance_m": mean("distance_m"),
         "mean_seconds_walked": mean("seconds_walked"),
@@ -177,6 +195,11 @@ def torso_mass_kg(genes, load_kg: float) -> float:
     """Waist + torso + load: the paper's "torso" (32 kg of the nominal 42 kg body)."""
     p = C.body_params(genes)
     return float(p.waist_mass_kg + p.torso_mass_kg) + load_kg
+
+
+def joint_ratios(first: dict, last: dict) -> dict | None:
+    a, b = (x["torque_by_joint_over_distance_nms"] for x in (first, last))
+    return None if a is None or b is None else {j: ratio(b[j], a[j]) for j in JOINTS}
 
 
 def mean_or_none(vals):
@@ -290,6 +313,7 @@ def main(argv=None):
                                            first["torque_over_distance_nms"]),
             "work_ratio_max_vs_0": ratio(last["work_over_distance_j"],
                                          first["work_over_distance_j"]),
+            "torque_by_joint_ratio_max_vs_0": joint_ratios(first, last),
             "any_normalised": any(r["any_normalised"] for r in loads),
             "all_covered_distance": all(x["covered_distance"] for r in loads for x in r["walks"]),
         },
@@ -317,6 +341,11 @@ def main(argv=None):
             else ""
         )
     )
+    a, b = first["torque_by_joint_over_distance_nms"], last["torque_by_joint_over_distance_nms"]
+    if a and b:
+        print("  by joint (both legs), 0 % → " + f"{last['load_pct']:g} %: " + "; ".join(
+            f"{j} {a[j]:.0f} → {b[j]:.0f} ({fmt(sm['torque_by_joint_ratio_max_vs_0'][j])}×)"
+            for j in JOINTS))  # fmt: skip
     print("wrote " + ", ".join(str(p) for p in paths))
     return 0
 

@@ -101,6 +101,7 @@ class Result:
     mean_abs_pitch_rad: jax.Array  # x: mean |torso pitch| ("rotation of the hip")
     mean_push_force_n: jax.Array  # f: mean |push force|
     torque_integral_nms: jax.Array  # ∫ Σ|τ| dt
+    torque_by_joint_nms: jax.Array  # (6,) ∫ |τ| dt of hip, knee, ankle left, then right
     mechanical_work_j: jax.Array  # ∫ Σ|τ·ω| dt
     steps_forward: jax.Array  # touchdowns of the leading foot ahead of the other
     steps_backward: jax.Array  # touchdowns behind the other
@@ -158,7 +159,8 @@ class _Carry:
     alive: jax.Array
     diverged: jax.Array
     t_walked: jax.Array
-    sums: jax.Array  # (7,) Σ torque, Σ|acc z|, Σ|pitch|, Σ|F|, Σ|τ·ω|, count, Σ both feet up
+    sums: jax.Array  # (13,) Σ torque, Σ|acc z|, Σ|pitch|, Σ|F|, Σ|τ·ω|, count, Σ both feet up,
+    # then Σ|τ| of each of the six joints
     feet: FootState
     x_start: jax.Array  # hip x at t = 0 (m)
     x_last: jax.Array  # hip x at the last walked step (m)
@@ -201,7 +203,7 @@ def rollout(base_model: mjx.Model, sc: Scenario, cfg: SimConfig):
     zero = jnp.zeros((), jnp.float32)
     feet0 = FootState(jnp.zeros(2, bool), jnp.zeros(2), jnp.zeros(2))
     carry0 = _Carry(d0, body.read_sensors(m, d0), controller.init_state(k_ctrl), zero,
-                    jnp.bool_(True), jnp.bool_(False), zero, jnp.zeros(7), feet0,
+                    jnp.bool_(True), jnp.bool_(False), zero, jnp.zeros(13), feet0,
                     d0.qpos[0], d0.qpos[0], jnp.zeros(2), zero)  # fmt: skip
 
     def step(c: _Carry, i):
@@ -248,9 +250,10 @@ def rollout(base_model: mjx.Model, sc: Scenario, cfg: SimConfig):
         if cfg.max_flight_s != float("inf"):
             alive = alive & (flight_run <= cfg.max_flight_s)
 
-        row = jnp.stack([jnp.abs(tau).sum(), jnp.abs(d_new.qacc[1]), jnp.abs(d_new.qpos[2]),
-                         jnp.abs(push), jnp.abs(tau * omega).sum(), 1.0,
-                         jnp.all(feet.in_air).astype(jnp.float32)])  # fmt: skip
+        row = jnp.concatenate([jnp.stack([
+            jnp.abs(tau).sum(), jnp.abs(d_new.qacc[1]), jnp.abs(d_new.qpos[2]), jnp.abs(push),
+            jnp.abs(tau * omega).sum(), 1.0, jnp.all(feet.in_air).astype(jnp.float32)]),
+            jnp.abs(tau)])  # fmt: skip
         row = jnp.where(jnp.isfinite(row), row, 0.0)
         sums = c.sums + count * row
 
@@ -300,6 +303,7 @@ def rollout(base_model: mjx.Model, sc: Scenario, cfg: SimConfig):
         mean_abs_pitch_rad=c.sums[2] / n,
         mean_push_force_n=c.sums[3] / n,
         torque_integral_nms=c.sums[0] * dt,
+        torque_by_joint_nms=c.sums[7:13] * dt,
         mechanical_work_j=c.sums[4] * dt,
         steps_forward=c.feet.steps[0],
         steps_backward=c.feet.steps[1],

@@ -149,6 +149,11 @@ def test_load(out):
         else:
             assert w["torque_over_distance_nms"] is None
         assert w["normalised_per_m"] == (not w["covered_distance"])
+        j, t = w["torque_by_joint_over_distance_nms"], w["torque_over_distance_nms"]
+        if t is not None:  # the joints (both legs each) add up to the total, scaled alike
+            assert sum(j.values()) == pytest.approx(t, rel=1e-5)
+            raw = w["torque_by_joint_nms"]
+            assert j["knee"] / t == pytest.approx((raw[1] + raw[4]) / sum(raw), rel=1e-5)
     s = d["summary"]
     a, b = d["loads"][0]["torque_over_distance_nms"], d["loads"][-1]["torque_over_distance_nms"]
     assert s["torque_ratio_max_vs_0"] == (None if a is None or b is None else pytest.approx(b / a))

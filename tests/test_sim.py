@@ -36,6 +36,20 @@ def test_fall_time_equals_seconds_walked(base_model, traced):
     assert np.isfinite(f) and 0 < f < t_fall  # every factor of eq. (2) but t is below 1
 
 
+@pytest.mark.parametrize("genes", [genome.handset(), falling_genes()], ids=["walks", "falls"])
+def test_torque_by_joint_integrates_each_joints_trace(base_model, traced, genes):
+    """Σ over the walked steps of |τ| of each joint × dt (a walk that falls stops counting at
+    its fall), and the six add up to the total ∫Σ|τ|dt."""
+    res, tr = traced(base_model, sim.scenario(genes, jax.random.PRNGKey(1), 0.2))
+    alive = np.asarray(tr.alive)
+    walked = np.concatenate([[True], alive[:-1]])  # step i counts if up before it
+    want = (np.abs(np.asarray(tr.torque_nm)) * walked[:, None]).sum(0) * body.TIMESTEP_S
+    by_joint = np.asarray(res.torque_by_joint_nms)
+    np.testing.assert_allclose(by_joint, want, rtol=1e-4)
+    assert by_joint.sum() == pytest.approx(float(res.torque_integral_nms), rel=1e-5)
+    assert (by_joint > 0).all() and alive.all() != bool(res.fell)
+
+
 def test_push_controller_reaches_target_on_rigid_body(base_model, traced):
     """Joints welded (huge armature), no gravity, no contacts: a 42 kg mass under the PI push."""
     m = base_model
