@@ -120,7 +120,19 @@ def load_rows(d: dict) -> list[tuple]:
         (f"§5.3 torque ratio {last['load_pct']:g} % vs 0 %", "1.51 (+51 %)",
          f"{num(s['torque_ratio_max_vs_0'])} (work: {num(s['work_ratio_max_vs_0'])})"
          + fell_note(d, (first, last))),
+        *joint_rows(s, first, last),
     ]  # fmt: skip
+
+
+def joint_rows(s: dict, first: dict, last: dict) -> list[tuple]:
+    """Which joints pay for the load: one row, if load.py recorded the split (since session 14)."""
+    r = s.get("torque_by_joint_ratio_max_vs_0")
+    a, b = first.get("torque_by_joint_over_distance_nms"), last.get(
+        "torque_by_joint_over_distance_nms")  # fmt: skip
+    if not (r and a and b):
+        return []
+    cell = "; ".join(f"{j} {a[j]:.4g} → {b[j]:.4g} N·m·s ({num(r[j])})" for j in a)
+    return [(f"torque by joint (both legs), 0 → {last['load_pct']:g} %", "—", cell)]
 
 
 def fell_note(d: dict, rows) -> str:

@@ -207,6 +207,10 @@ def test_report(out):
     assert "![gait.gif](gait.gif)" in text
     for paper in ("93", "193 kg·m", "292 kg·m", "1.51 (+51 %)", "42 kg / 32 kg"):
         assert paper in text
+    split = read(out, "load")["loads"][0]["torque_by_joint_over_distance_nms"]
+    if split is not None:
+        assert "torque by joint (both legs), 0 → 200 %" in text
+        assert f"knee {split['knee']:.4g} →" in text
 
 
 BAD = [
