@@ -108,6 +108,24 @@ def torque_ranked(up_worst, ratio, per_m, start_unloaded: float, n_nudges: int,
     return [int(i) for i in idx[np.argsort(ratio[rows][idx], kind="stable")]]
 
 
+def torque_census(up_worst, ratio, per_m, start_unloaded: float, n_nudges: int) -> str:
+    """One line on why few nudges may be kept: how many pass each test of `torque_ranked`."""
+    import numpy as np
+
+    rows = slice(1, 1 + n_nudges)
+    up = np.all(up_worst[rows] >= up_worst[0] - 1e-6, axis=1)
+    lower = ratio[rows] < ratio[0]
+    cheaper = per_m[rows, 1] < per_m[0, 1] * (1 - 1e-3)
+    capped = per_m[rows, 0] <= start_unloaded * (1 + 1e-6)
+    best = ratio[rows][up].min() if up.any() else np.inf
+    return (
+        f"of {n_nudges} nudges: {up.sum()} stay up, {(up & lower).sum()} of those lower the "
+        f"ratio, {(up & lower & cheaper).sum()} also carry cheaper, "
+        f"{(up & lower & cheaper & capped).sum()} also unloaded ≤ the start's; "
+        f"lowest ratio of those up {best:.4f}"
+    )
+
+
 def choose_torque(up_worst, ratio, per_m, start_unloaded: float, n_nudges: int,
                   min_gain: float = 1e-3):  # fmt: skip
     """The first of `torque_ranked` (the nudge of lowest ratio that may be kept), or None."""
@@ -275,6 +293,7 @@ def main(argv=None) -> int:
             if step == 0:
                 start_unloaded = float(per_m[0, 0])
             ranked = torque_ranked(up.min(axis=2), ratio, per_m, start_unloaded, len(nudges))
+            print("  " + torque_census(up.min(axis=2), ratio, per_m, start_unloaded, len(nudges)))
         if not ranked:
             print("no nudge " + ("beats" if tq is None else "lowers the ratio of")
                   + " the current genome: stop")  # fmt: skip

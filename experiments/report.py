@@ -131,7 +131,7 @@ def joint_rows(s: dict, first: dict, last: dict) -> list[tuple]:
         "torque_by_joint_over_distance_nms")  # fmt: skip
     if not (r and a and b):
         return []
-    cell = "; ".join(f"{j} {a[j]:.4g} → {b[j]:.4g} N·m·s ({num(r[j])})" for j in a)
+    cell = "; ".join(f"{j} {a[j]:.0f} → {b[j]:.0f} N·m·s ({num(r[j])}×)" for j in a)
     return [(f"torque by joint (both legs), 0 → {last['load_pct']:g} %", "—", cell)]
 
 

@@ -210,7 +210,7 @@ def test_report(out):
     split = read(out, "load")["loads"][0]["torque_by_joint_over_distance_nms"]
     if split is not None:
         assert "torque by joint (both legs), 0 → 200 %" in text
-        assert f"knee {split['knee']:.4g} →" in text
+        assert f"knee {split['knee']:.0f} →" in text
 
 
 BAD = [

@@ -250,6 +250,10 @@ def test_climb_torque_mode_lowers_the_ratio_only_by_the_loaded_torque():
     up = np.full((4, 3), 4.0)
     # rows 1 and 2 carry the load more cheaply but walk unloaded dearer (150) than the start
     assert climb.torque_ranked(up, ratio, pm, 125.0, 3) == []
+    assert climb.torque_census(up, ratio, pm, 125.0, 3) == (
+        "of 3 nudges: 3 stay up, 2 of those lower the ratio, 2 also carry cheaper, 0 also "
+        "unloaded ≤ the start's; lowest ratio of those up 0.6667"
+    )
     assert climb.torque_ranked(up, ratio, pm, 150.0, 3) == [1, 0]  # lowest ratio first
     up[2, 0] = 3.9  # row 2 now falls 0.1 s early in the unloaded walk: row 1 is kept
     assert climb.choose_torque(up, ratio, pm, 150.0, 3) == 0
