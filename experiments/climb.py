@@ -88,40 +88,46 @@ def torque_ratio(per_m):
     return np.where(np.isfinite(per_m).all(axis=1) & (per_m[:, 0] > 0), r, np.inf)
 
 
-def torque_ranked(up_worst, ratio, per_m, start_unloaded: float, n_nudges: int,
-                  min_gain: float = 1e-3):  # fmt: skip
-    """Indices (into the nudges) of those that may be kept in --torque-load mode, lowest `ratio`
-    (rows,) first. One may be kept when every condition's worst trial `up_worst` (rows,
-    conditions) is up at least as long as row 0's (the current genome), its loaded torque per
-    metre `per_m[:, 1]` is lower than row 0's by > `min_gain` (a fraction), its ratio is lower
-    than row 0's, and its unloaded torque per metre `per_m[:, 0]` is at most `start_unloaded`
-    (the climb's first genome's): each kept step carries the load more cheaply, and the ratio is
-    never bought by walking unloaded dearer than at the start."""
+def torque_tests(up_worst, ratio, per_m, start_unloaded: float, n_nudges: int,
+                 min_gain: float = 1e-3) -> dict:  # fmt: skip
+    """The four tests a nudge must pass in --torque-load mode, each (nudges,) bool; row 0 of the
+    inputs is the current genome: every condition's worst trial `up_worst` (rows, conditions)
+    up at least as long as row 0's; the ratio (rows,) below row 0's; the loaded torque per metre
+    `per_m[:, 1]` below row 0's by > `min_gain` (a fraction); the unloaded one `per_m[:, 0]` at
+    most `start_unloaded` (the climb's first genome's)."""
     import numpy as np
 
     rows = slice(1, 1 + n_nudges)
-    ok = np.all(up_worst[rows] >= up_worst[0] - 1e-6, axis=1)
-    ok &= per_m[rows, 0] <= start_unloaded * (1 + 1e-6)
-    ok &= per_m[rows, 1] < per_m[0, 1] * (1 - min_gain)
-    ok &= ratio[rows] < ratio[0]  # an infinite ratio never passes
-    idx = np.flatnonzero(ok)
-    return [int(i) for i in idx[np.argsort(ratio[rows][idx], kind="stable")]]
+    return {"up": np.all(up_worst[rows] >= up_worst[0] - 1e-6, axis=1),
+            "lower": ratio[rows] < ratio[0],  # an infinite ratio never passes
+            "cheaper": per_m[rows, 1] < per_m[0, 1] * (1 - min_gain),
+            "capped": per_m[rows, 0] <= start_unloaded * (1 + 1e-6)}  # fmt: skip
+
+
+def torque_ranked(up_worst, ratio, per_m, start_unloaded: float, n_nudges: int,
+                  min_gain: float = 1e-3):  # fmt: skip
+    """Indices (into the nudges) of those that pass every one of `torque_tests`, lowest ratio
+    first: each kept step carries the load more cheaply, and the ratio is never bought by
+    walking unloaded dearer than at the start."""
+    import numpy as np
+
+    t = torque_tests(up_worst, ratio, per_m, start_unloaded, n_nudges, min_gain)
+    idx = np.flatnonzero(t["up"] & t["lower"] & t["cheaper"] & t["capped"])
+    return [int(i) for i in idx[np.argsort(ratio[1 : 1 + n_nudges][idx], kind="stable")]]
 
 
 def torque_census(up_worst, ratio, per_m, start_unloaded: float, n_nudges: int) -> str:
-    """One line on why few nudges may be kept: how many pass each test of `torque_ranked`."""
+    """One line on why few nudges may be kept: how many pass each of `torque_tests` in turn."""
     import numpy as np
 
-    rows = slice(1, 1 + n_nudges)
-    up = np.all(up_worst[rows] >= up_worst[0] - 1e-6, axis=1)
-    lower = ratio[rows] < ratio[0]
-    cheaper = per_m[rows, 1] < per_m[0, 1] * (1 - 1e-3)
-    capped = per_m[rows, 0] <= start_unloaded * (1 + 1e-6)
-    best = ratio[rows][up].min() if up.any() else np.inf
+    t = torque_tests(up_worst, ratio, per_m, start_unloaded, n_nudges)
+    up, lower = t["up"], t["up"] & t["lower"]
+    cheaper = lower & t["cheaper"]
+    best = ratio[1 : 1 + n_nudges][up].min() if up.any() else np.inf
     return (
-        f"of {n_nudges} nudges: {up.sum()} stay up, {(up & lower).sum()} of those lower the "
-        f"ratio, {(up & lower & cheaper).sum()} also carry cheaper, "
-        f"{(up & lower & cheaper & capped).sum()} also unloaded ≤ the start's; "
+        f"of {n_nudges} nudges: {up.sum()} stay up, {lower.sum()} of those lower the "
+        f"ratio, {cheaper.sum()} also carry cheaper, "
+        f"{(cheaper & t['capped']).sum()} also unloaded ≤ the start's; "
         f"lowest ratio of those up {best:.4f}"
     )
 
@@ -309,13 +315,8 @@ def main(argv=None) -> int:
                                             enumerate(ratio2[1 : 1 + len(combos)])))  # fmt: skip
             if best is not None and ratio2[1 + best] < ratio[r]:
                 kept, new = picked[: best + 2], combos[best]
-                up, score, per_m, ratio, r = (
-                    up2,
-                    scores(up2, args.seconds, 0)[0],
-                    per_m2,
-                    ratio2,
-                    1 + best,
-                )
+                up, per_m, ratio, r = up2, per_m2, ratio2, 1 + best
+                score = scores(up2, args.seconds, 0)[0]
         changes = []
         for j in kept:
             i, d = nudges[j]
