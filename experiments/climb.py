@@ -280,11 +280,11 @@ def main(argv=None) -> int:
         rows = [current] + rows + [current] * (n - 1 - len(rows))
         up, torque, dist = walk(rows)
         score, speeds = scores(up, args.seconds, len(args.velocities))
-        if tq is not None:
-            per_m, ratio = torque_of(torque, dist)
+        per_m, ratio = (None, None) if tq is None else torque_of(torque, dist)
         if step == 0:
             log["start"] = {"score": float(score[0]), "worst_up_s": up[0].min(axis=1).tolist(),
-                            **torque_record(per_m if tq else None, 0)}  # fmt: skip
+                            **torque_record(per_m, 0)}  # fmt: skip
+            start_unloaded = None if tq is None else float(per_m[0, 0])
         extra = "" if tq is None else (f", ratio {ratio[0]:.4f} ({per_m[0, 0]:.1f} → "
                                        f"{per_m[0, 1]:.1f} N·m·s/m)")  # fmt: skip
         print(f"step {step}: score {score[0]:.4f}{extra}, worst up s "
@@ -296,8 +296,6 @@ def main(argv=None) -> int:
             j = choose(score, speeds, len(nudges))
             ranked = [] if j is None else [j]
         else:
-            if step == 0:
-                start_unloaded = float(per_m[0, 0])
             ranked = torque_ranked(up.min(axis=2), ratio, per_m, start_unloaded, len(nudges))
             print("  " + torque_census(up.min(axis=2), ratio, per_m, start_unloaded, len(nudges)))
         if not ranked:
@@ -324,7 +322,7 @@ def main(argv=None) -> int:
             changes.append({"gene": names[i], "index": i, "step": d, "from": before, "to": after})
         current = np.asarray(new, np.float32)
         rec = {"score": float(score[r]), "worst_up_s": up[r].min(axis=1).tolist(),
-               **torque_record(per_m if tq else None, r)}  # fmt: skip
+               **torque_record(per_m, r)}  # fmt: skip
         log["steps"].append(changes[0] | rec if len(changes) == 1 else {"genes": changes} | rec)
         tail = f", score {score[r]:.4f}" + ("" if tq is None else f", ratio {ratio[r]:.4f}")
         print("  keep " + ", ".join(f"{x['gene']} {x['step']:+.3f}: {x['from']:.4g} -> "

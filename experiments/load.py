@@ -148,22 +148,20 @@ JOINTS = ("hip", "knee", "ankle")
 def walk_row(res, i: int, distance_m: float) -> dict:
     w = C.walk_summary(res, i)
     reached = not w["fell"] and abs(w["distance_m"] - distance_m) <= REACHED_TOLERANCE * distance_m
-    torque = w["torque_integral_nms"] if reached else over_distance(
-        w["torque_integral_nms"], w["distance_m"], distance_m)  # fmt: skip
-    # the same scaling for each joint; both legs together
-    scale = None if torque is None or not w["torque_integral_nms"] else (
-        torque / w["torque_integral_nms"])  # fmt: skip
-    by_joint = w["torque_by_joint_nms"]
+
+    def over(total):  # as walked if it covered the distance, else per metre walked × distance
+        return total if reached else over_distance(total, w["distance_m"], distance_m)
+
+    bj = w["torque_by_joint_nms"]  # hip, knee, ankle left, then right: both legs together
+    joints = {j: over(bj[k] + bj[k + 3]) for k, j in enumerate(JOINTS)}
     return {
         **w,
         "covered_distance": reached,
         "normalised_per_m": not reached,
-        "torque_over_distance_nms": torque,
-        "torque_by_joint_over_distance_nms": None if scale is None else {
-            j: (by_joint[k] + by_joint[k + 3]) * scale for k, j in enumerate(JOINTS)},
-        "work_over_distance_j": w["mechanical_work_j"] if reached else
-        over_distance(w["mechanical_work_j"], w["distance_m"], distance_m),
-    }  # fmt: skip
+        "torque_over_distance_nms": over(w["torque_integral_nms"]),
+        "torque_by_joint_over_distance_nms": None if joints["hip"] is None else joints,
+        "work_over_distance_j": over(w["mechanical_work_j"]),
+    }
 
 
 def joint_means(rows) -> dict | None:

@@ -302,6 +302,8 @@ def rollout(base_model: mjx.Model, sc: Scenario, cfg: SimConfig):
         mean_abs_hip_acc_z_m_s2=c.sums[1] / n,
         mean_abs_pitch_rad=c.sums[2] / n,
         mean_push_force_n=c.sums[3] / n,
+        # sums[0] stays a sum of its own rather than Σ of the six joints' sums: the fitness's p
+        # keeps its float32 rounding, so earlier runs resume bit for bit
         torque_integral_nms=c.sums[0] * dt,
         torque_by_joint_nms=c.sums[7:13] * dt,
         mechanical_work_j=c.sums[4] * dt,
