@@ -72,6 +72,7 @@ EVAL_FLAGS = {
     "max_speed_m_s": "--max-speed-m-s",
     "standing_trials": "--standing-trials",
     "max_load_pct": "--max-load-pct",
+    "fitness_units": "--fitness-units",
 }
 # Evaluation settings added after runs were checkpointed, with the value those runs had: a
 # checkpoint without the key resumes as if it held this value.
@@ -261,6 +262,15 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="biped: each trial carries an extra torso load drawn from U[0, this] %% of the "
         "body's mass, as Fig. 6's walks do up to 200 (default 0: unloaded, the paper)",
+    )
+    a(
+        "--fitness-units",
+        choices=("body", "unloaded", "si"),
+        default=None,
+        help="biped: what p (torque) and f (push) of equation (2) are measured against: the "
+        "walking body's weight, load included (body, default), the body's weight without its "
+        "--max-load-pct load, so that carrying costs p as in Fig. 6 (unloaded), or nothing, "
+        "N·m and N (si; tangojax.fitness)",
     )
     a(
         "--select-trials",

@@ -19,6 +19,7 @@ from tangojax import body, controller, shard, sim
 
 NUM_GENES = sim.NUM_GENES
 DIRECTION_SCORES = ("worse", "mean", "forward", "backward")
+FITNESS_UNITS = ("body", "unloaded", "si")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -29,7 +30,7 @@ class EvalConfig:
     episode_seconds: float = 10.0
     min_speed_m_s: float = 0.1  # desired speeds are drawn uniformly from [min, max]
     max_speed_m_s: float = 0.3
-    fitness_units: str = "body"  # units of p, z, f in equation (2): "body" or "si" (see below)
+    fitness_units: str = "body"  # units of p, z, f in equation (2): FITNESS_UNITS (see below)
     internal_noise: float = 0.0  # e of equation (3) during evolution (fraction)
     external_noise: float = 0.0  # e of equation (4) during evolution (fraction)
     early_exit: bool = True  # stop a batch once all its walks fell (sim.SimConfig.early_exit)
@@ -73,8 +74,9 @@ class EvalConfig:
                              f"got {self.standing_trials}")  # fmt: skip
         if not 0 <= self.min_speed_m_s <= self.max_speed_m_s:
             raise ValueError("min_speed_m_s must be ≥ 0 and ≤ max_speed_m_s")
-        if self.fitness_units not in ("body", "si"):
-            raise ValueError(f"fitness_units must be 'body' or 'si', got {self.fitness_units!r}")
+        if self.fitness_units not in FITNESS_UNITS:
+            raise ValueError(f"fitness_units must be one of {', '.join(FITNESS_UNITS)}, "
+                             f"got {self.fitness_units!r}")  # fmt: skip
         if not 0 <= self.max_load_pct < float("inf"):
             raise ValueError(f"max_load_pct must be a finite value ≥ 0, got {self.max_load_pct}")
         if self.internal_noise < 0 or self.external_noise < 0:
@@ -92,7 +94,10 @@ def fitness_from_result(r: sim.Result, units: str = "body") -> jax.Array:
     m/s² and N; then p ≈ 10²–10³ swamps t and evolution learns to fall at once with slack joints.
     `units="body"` (default) measures each against the body itself, keeping the equation's form:
     p / (m·g·h) (torque per the torque gravity exerts on the body at hip height h), z / g,
-    f / (m·g); x is in radians either way.
+    f / (m·g); x is in radians either way. Under a §5.3 load, m is the loaded mass in "body"
+    units, so carrying costs no p; `units="unloaded"` takes m without the load, so p counts the
+    torque spent on carrying as Fig. 6 does (and f the push it needs), the same as "body" when
+    nothing is carried.
     """
     t, p, z, x, f = fitness_terms(r, units)
     fit = t / (1.0 + p) / (1.0 + z) / (1.0 + x) / (1.0 + f)
@@ -103,11 +108,12 @@ def fitness_terms(r: sim.Result, units: str = "body"):
     """(t, p, z, x, f) of equation (2) in `units` (see `fitness_from_result`): each penalty
     divides the fitness by 1 + its value, so the largest one costs the most."""
     p, z, f = r.mean_torque_nm, r.mean_abs_hip_acc_z_m_s2, r.mean_push_force_n
-    if units == "body":
-        weight = r.body_mass_kg * sim.GRAVITY_M_S2
+    if units in ("body", "unloaded"):
+        mass_kg = r.body_mass_kg if units == "body" else r.body_mass_kg - r.load_kg
+        weight = mass_kg * sim.GRAVITY_M_S2
         p, z, f = p / (weight * r.hip_height_m), z / sim.GRAVITY_M_S2, f / weight
     elif units != "si":
-        raise ValueError(f"units must be 'body' or 'si', got {units!r}")
+        raise ValueError(f"units must be one of {', '.join(FITNESS_UNITS)}, got {units!r}")
     return r.seconds_walked, p, z, r.mean_abs_pitch_rad, f
 
 

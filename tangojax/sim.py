@@ -108,6 +108,7 @@ class Result:
     distance_m: jax.Array  # signed hip displacement while walking
     mean_velocity_m_s: jax.Array  # distance / seconds walked
     body_mass_kg: jax.Array  # total mass of this (noisy, loaded) body
+    load_kg: jax.Array  # the extra torso mass of it that is load (§5.3), 0 unloaded
     hip_height_m: jax.Array  # its standing hip height
     reflex_fires: jax.Array  # (2,) stepping-reflex pulses (k) of the left, right network
     flight_s: jax.Array  # time walked with both feet in the air (hopping, not walking) (s)
@@ -312,6 +313,7 @@ def rollout(base_model: mjx.Model, sc: Scenario, cfg: SimConfig):
         distance_m=distance,
         mean_velocity_m_s=distance / walked,
         body_mass_kg=params.total_mass_kg(),
+        load_kg=params.torso_load_kg,
         hip_height_m=stand_h,
         reflex_fires=c.fires,
         flight_s=c.sums[6] * dt,

@@ -15,7 +15,7 @@ def result(**kw):
                 mean_abs_hip_acc_z_m_s2=0.5, mean_abs_pitch_rad=0.25, mean_push_force_n=3.0,
                 torque_integral_nms=0.0, torque_by_joint_nms=[0.0] * 6, mechanical_work_j=0.0,
                 steps_forward=0.0, steps_backward=0.0, distance_m=0.0, mean_velocity_m_s=0.0,
-                body_mass_kg=40.0, hip_height_m=0.5, reflex_fires=[0.0, 0.0],
+                body_mass_kg=40.0, load_kg=0.0, hip_height_m=0.5, reflex_fires=[0.0, 0.0],
                 flight_s=0.0)  # fmt: skip
     base.update(kw)
     return sim.Result(**{k: jnp.asarray(v) for k, v in base.items()})
@@ -28,8 +28,18 @@ def test_equation_2_on_known_inputs():
     f = float(fitness.fitness_from_result(result()))
     expected = 10.0 / (1 + 1.0 / (w * 0.5)) / (1 + 0.5 / 9.81) / 1.25 / (1 + 3.0 / w)
     assert f == pytest.approx(expected)
+    assert float(fitness.fitness_from_result(result(), "unloaded")) == pytest.approx(expected)
+    # carrying 80 kg of the 120: "body" measures p and f against 120 kg, "unloaded" against 40
+    loaded = result(body_mass_kg=120.0, load_kg=80.0)
+    w3 = 3 * w
+    expected = 10.0 / (1 + 1.0 / (w3 * 0.5)) / (1 + 0.5 / 9.81) / 1.25 / (1 + 3.0 / w3)
+    assert float(fitness.fitness_from_result(loaded)) == pytest.approx(expected)
+    expected = 10.0 / (1 + 1.0 / (w * 0.5)) / (1 + 0.5 / 9.81) / 1.25 / (1 + 3.0 / w)
+    assert float(fitness.fitness_from_result(loaded, "unloaded")) == pytest.approx(expected)
     with pytest.raises(ValueError, match="units"):
         fitness.fitness_from_result(result(), "furlongs")
+    with pytest.raises(ValueError, match="fitness_units"):
+        fitness.make_evaluate(fitness.EvalConfig(fitness_units="furlongs"))
     assert float(fitness.fitness_from_result(result(seconds_walked=0.0))) == 0.0
     assert float(fitness.fitness_from_result(result(diverged=True))) == 0.0
     assert float(fitness.fitness_from_result(result(mean_torque_nm=float("nan")))) == 0.0

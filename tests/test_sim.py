@@ -50,6 +50,29 @@ def test_torque_by_joint_integrates_each_joints_trace(base_model, traced, genes)
     assert (by_joint > 0).all() and alive.all() != bool(res.fell)
 
 
+def test_a_load_is_reported_and_priced_by_the_unloaded_units(base_model, traced):
+    """A 100 % load doubles the body's mass; "unloaded" units then measure p and f against the
+    body's own weight (twice what "body" units give), and agree with them when nothing is
+    carried."""
+    g, key = genome.handset(), jax.random.PRNGKey(3)
+    load = float(sim.load_kg(g, 100.0))
+    res0, _ = traced(base_model, sim.scenario(g, key, 0.2))
+    res, _ = traced(base_model, sim.scenario(g, key, 0.2, load_kg=load))
+    assert float(res0.load_kg) == 0.0 and float(res.load_kg) == pytest.approx(load, rel=1e-6)
+    assert float(res.body_mass_kg) == pytest.approx(2 * float(res0.body_mass_kg), rel=1e-5)
+    assert float(res.mean_torque_nm) > 1.2 * float(res0.mean_torque_nm)  # it has more to hold up
+    body_u, unl = fitness.fitness_terms(res, "body"), fitness.fitness_terms(res, "unloaded")
+    for i in (1, 4):  # p and f: twice; t, z and x: the same
+        assert float(unl[i]) == pytest.approx(2 * float(body_u[i]), rel=1e-5)
+    for i in (0, 2, 3):
+        assert float(unl[i]) == float(body_u[i])
+    same = zip(fitness.fitness_terms(res0, "body"), fitness.fitness_terms(res0, "unloaded"),
+               strict=True)  # fmt: skip
+    assert all(float(a) == float(b) for a, b in same)
+    fit = {u: float(fitness.fitness_from_result(res, u)) for u in ("body", "unloaded")}
+    assert fit["unloaded"] < fit["body"]
+
+
 def test_push_controller_reaches_target_on_rigid_body(base_model, traced):
     """Joints welded (huge armature), no gravity, no contacts: a 42 kg mass under the PI push."""
     m = base_model

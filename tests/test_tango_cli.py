@@ -182,6 +182,8 @@ def tango():
         (["--max-flight-s", "0.05"], "--max-flight-s"),  # sphere has no walks
         (["--direction-score", "mean"], "--direction-score"),
         (["--direction-score", "best"], "--direction-score"),
+        (["--fitness-units", "unloaded"], "--fitness-units"),  # sphere has no body
+        (["--fitness-units", "kg"], "--fitness-units"),
         (["--init", "handset"], "--init"),
         (["--min-speed-m-s", "0"], "--min-speed-m-s"),
         (["--max-speed-m-s", "-1"], "--max-speed-m-s"),
@@ -202,6 +204,14 @@ def test_bad_input_is_one_line_naming_the_flag_and_creates_nothing(
     assert rc != 0
     assert len(err) == 1 and flag in err[0] and err[0].startswith("tango.py: error:"), err
     assert not out.exists()
+
+
+def test_choice_flags_offer_what_the_fitness_module_accepts(tango):
+    from tangojax import fitness
+
+    acts = {a.dest: a for a in tango.build_parser()._actions}
+    assert tuple(acts["fitness_units"].choices) == fitness.FITNESS_UNITS
+    assert tuple(acts["direction_score"].choices) == fitness.DIRECTION_SCORES
 
 
 def test_changed_config_on_resume_is_refused_and_leaves_the_run_alone(tango, runs, capsys):
