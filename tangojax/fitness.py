@@ -94,10 +94,10 @@ def fitness_from_result(r: sim.Result, units: str = "body") -> jax.Array:
     m/s² and N; then p ≈ 10²–10³ swamps t and evolution learns to fall at once with slack joints.
     `units="body"` (default) measures each against the body itself, keeping the equation's form:
     p / (m·g·h) (torque per the torque gravity exerts on the body at hip height h), z / g,
-    f / (m·g); x is in radians either way. Under a §5.3 load, m is the loaded mass in "body"
-    units, so carrying costs no p; `units="unloaded"` takes m without the load, so p counts the
-    torque spent on carrying as Fig. 6 does (and f the push it needs), the same as "body" when
-    nothing is carried.
+    f / (m·g); x is in radians either way. Under a §5.3 load m is the loaded mass in "body"
+    units, so the torque of carrying is measured against the heavier weight and costs less p
+    per N·m; `units="unloaded"` takes m without the load, so p counts every N·m alike, as Fig. 6
+    does (and f the push), the same as "body" when nothing is carried.
     """
     t, p, z, x, f = fitness_terms(r, units)
     fit = t / (1.0 + p) / (1.0 + z) / (1.0 + x) / (1.0 + f)

@@ -29,13 +29,13 @@ def test_equation_2_on_known_inputs():
     expected = 10.0 / (1 + 1.0 / (w * 0.5)) / (1 + 0.5 / 9.81) / 1.25 / (1 + 3.0 / w)
     assert f == pytest.approx(expected)
     assert float(fitness.fitness_from_result(result(), "unloaded")) == pytest.approx(expected)
-    # carrying 80 kg of the 120: "body" measures p and f against 120 kg, "unloaded" against 40
+    # carrying 80 kg of the 120: "body" measures p and f against 120 kg, "unloaded" against the
+    # body's own 40 kg, as if unloaded
     loaded = result(body_mass_kg=120.0, load_kg=80.0)
+    assert float(fitness.fitness_from_result(loaded, "unloaded")) == pytest.approx(expected)
     w3 = 3 * w
     expected = 10.0 / (1 + 1.0 / (w3 * 0.5)) / (1 + 0.5 / 9.81) / 1.25 / (1 + 3.0 / w3)
     assert float(fitness.fitness_from_result(loaded)) == pytest.approx(expected)
-    expected = 10.0 / (1 + 1.0 / (w * 0.5)) / (1 + 0.5 / 9.81) / 1.25 / (1 + 3.0 / w)
-    assert float(fitness.fitness_from_result(loaded, "unloaded")) == pytest.approx(expected)
     with pytest.raises(ValueError, match="units"):
         fitness.fitness_from_result(result(), "furlongs")
     with pytest.raises(ValueError, match="fitness_units"):
