@@ -24,7 +24,7 @@ import _common as C  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from tangojax import sim  # noqa: E402
+from tangojax import body, sim  # noqa: E402
 from tangojax.cli import fail, nonneg_float, nonneg_int, positive_float, positive_int  # noqa: E402
 
 PROG = "load.py"
@@ -142,7 +142,7 @@ def over_distance(total: float, walked_m: float, distance_m: float) -> float | N
     return total / walked_m * distance_m if walked_m >= MIN_DISTANCE_M else None
 
 
-JOINTS = ("hip", "knee", "ankle")
+JOINTS = body.LEG_JOINTS  # sim.Result.torque_by_joint_nms: these of the left leg, then the right
 
 
 def walk_row(res, i: int, distance_m: float) -> dict:
@@ -241,8 +241,8 @@ def plot(data: dict, s, t: int):
            title=f"over {data['distance_m']:g} m at {data['velocity_m_s']:g} m/s (solid; hollow ="
                  " normalised per metre walked; dashed = totals as walked)")  # fmt: skip
     bx.title.set_fontsize(8)
-    body = data["body_mass_kg"]
-    cx.plot([0, 2 * body], [1.0, PAPER["ratio"]], "k*--", ms=10, label="paper (193 → 292 kg·m)")
+    body_kg = data["body_mass_kg"]
+    cx.plot([0, 2 * body_kg], [1.0, PAPER["ratio"]], "k*--", ms=10, label="paper (193 → 292 kg·m)")
     cx.set(
         xlabel="extra load carried (kg)",
         ylabel="relative to no load",

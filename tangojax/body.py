@@ -71,6 +71,7 @@ GEOM_NAMES = ("floor", "waist", "torso", "thigh_l", "shank_l", "foot_l", "thigh_
               "foot_r")  # fmt: skip
 FOOT_GEOMS = (5, 8)
 NQ = 9  # root x, root z, pitch, then (hip, knee, ankle) left, (hip, knee, ankle) right
+LEG_JOINTS = ("hip", "knee", "ankle")  # each leg's actuated joints, in actuator order (L, then R)
 HIP_RANGE_RAD = (-1.0, 1.6)
 KNEE_RANGE_RAD = (0.0, 2.5)
 ANKLE_RANGE_RAD = (-0.8, 0.8)
@@ -257,7 +258,7 @@ def to_mjcf(params: BodyParams) -> str:
     acts = "\n".join(
         f'    <motor name="{j}_{s}" joint="{j}_{s}" gear="1"/>'
         for s in ("l", "r")
-        for j in ("hip", "knee", "ankle")
+        for j in LEG_JOINTS
     )
     return f"""<mujoco model="tango_biped">
   <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>

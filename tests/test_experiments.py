@@ -150,7 +150,9 @@ def test_load(out):
             assert w["torque_over_distance_nms"] is None
         assert w["normalised_per_m"] == (not w["covered_distance"])
         j, t = w["torque_by_joint_over_distance_nms"], w["torque_over_distance_nms"]
-        if t is not None:  # the joints (both legs each) add up to the total, scaled alike
+        # the joints (both legs each) add up to the total, scaled alike; with these 0.5 s walks
+        # (< MIN_DISTANCE_M) both are null, and the next test works the split by hand
+        if t is not None:
             assert sum(j.values()) == pytest.approx(t, rel=1e-5)
             raw = w["torque_by_joint_nms"]
             assert j["knee"] / t == pytest.approx((raw[1] + raw[4]) / sum(raw), rel=1e-5)
@@ -158,6 +160,47 @@ def test_load(out):
     a, b = d["loads"][0]["torque_over_distance_nms"], d["loads"][-1]["torque_over_distance_nms"]
     assert s["torque_ratio_max_vs_0"] == (None if a is None or b is None else pytest.approx(b / a))
     assert (out / "load.png").stat().st_size > 10_000
+
+
+def fake_results(**cols):
+    """A host Result batch of 3 walks: every field zero but those given (each of length 3)."""
+    shapes = {"torque_by_joint_nms": (3, 6), "reflex_fires": (3, 2)}
+    base = {f: np.zeros(shapes.get(f, (3,))) for f in sim.Result.__dataclass_fields__}
+    base.update({k: np.asarray(v, float) for k, v in cols.items()})
+    base["fell"], base["diverged"] = base["fell"].astype(bool), base["diverged"].astype(bool)
+    return sim.Result(**base)
+
+
+def test_load_splits_each_walk_by_joint_with_its_total():
+    """The tiny walks of test_load stop short of MIN_DISTANCE_M, so their split is null: here
+    three walks of known totals over 1 m: one covers it (as walked), one falls at 0.8 m
+    (× 1 / 0.8 m), one falls at 0.2 m (null)."""
+    by_joint = np.array([[1, 10, 5, 2, 12, 6]] * 3, float)  # hip knee ankle left, then right
+    r = fake_results(distance_m=[1.0, 0.8, 0.2], fell=[0, 1, 1], torque_integral_nms=[36] * 3,
+                     torque_by_joint_nms=by_joint, mechanical_work_j=[8] * 3)  # fmt: skip
+    rows = [load.walk_row(r, i, 1.0) for i in range(3)]
+    assert rows[0]["torque_by_joint_over_distance_nms"] == {"hip": 3, "knee": 22, "ankle": 11}
+    assert rows[0]["torque_over_distance_nms"] == 36 and rows[0]["covered_distance"]
+    split = rows[1]["torque_by_joint_over_distance_nms"]
+    assert split == pytest.approx({"hip": 3 / 0.8, "knee": 22 / 0.8, "ankle": 11 / 0.8})
+    assert rows[1]["torque_over_distance_nms"] == pytest.approx(sum(split.values()))
+    assert rows[1]["work_over_distance_j"] == pytest.approx(8 / 0.8)
+    assert rows[2]["torque_by_joint_over_distance_nms"] is None
+    assert rows[2]["torque_over_distance_nms"] is None
+    means = load.joint_means(rows)  # the null walk drops out of the mean
+    assert means == pytest.approx({"hip": 3.375, "knee": 24.75, "ankle": 12.375})
+    level = lambda js: {"torque_by_joint_over_distance_nms": js}  # noqa: E731
+    ratios = load.joint_ratios(level(split), level(means))
+    assert ratios == pytest.approx({"hip": 0.9, "knee": 0.9, "ankle": 0.9})
+    assert load.joint_ratios(level(None), level(means)) is None
+    # REPORT's row from the same numbers; none without the split (a load.json before session 14)
+    first, last = level(rows[0]["torque_by_joint_over_distance_nms"]), level(means)
+    last["load_pct"] = 200.0
+    s = {"torque_by_joint_ratio_max_vs_0": load.joint_ratios(first, last)}
+    [(name, paper, cell)] = report.joint_rows(s, first, last)
+    assert name == "torque by joint (both legs), 0 → 200 %" and paper == "—"
+    assert cell.startswith("hip 3 → 3 N·m·s (1.12") and "knee 22 → 25 N·m·s" in cell
+    assert report.joint_rows({}, first, last) == []
 
 
 def test_load_resumes_a_run(tmp_path):
@@ -208,7 +251,7 @@ def test_report(out):
     for paper in ("93", "193 kg·m", "292 kg·m", "1.51 (+51 %)", "42 kg / 32 kg"):
         assert paper in text
     split = read(out, "load")["loads"][0]["torque_by_joint_over_distance_nms"]
-    if split is not None:
+    if split is not None:  # null for test_load's short walks: see test_load_splits_each_walk_…
         assert "torque by joint (both legs), 0 → 200 %" in text
         assert f"knee {split['knee']:.0f} →" in text
 

@@ -11,16 +11,15 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from tangojax import body, fitness, genome, sim
+from tangojax import fitness, genome, sim
 
 g, meta = genome.load(sys.argv[1])
 cfg = sim.SimConfig(seconds=10.0, **genome.walk_settings(meta))
 pcts, keys = (0.0, 100.0, 200.0), range(4)
-sc = [sim.scenario(g, jax.random.PRNGKey(k), 0.25, load_kg=float(sim.load_kg(g, p)))
-      for p in pcts for k in keys]  # fmt: skip
-batch = jax.tree.map(lambda *a: jnp.stack(a), *sc)
-walk = jax.jit(jax.vmap(lambda s: sim.rollout(body.base_model(), s, cfg)[0]))
-res = jax.device_get(walk(batch))
+load_kg = jnp.array([float(sim.load_kg(g, p)) for p in pcts for _ in keys])
+key = jnp.stack([jax.random.PRNGKey(k) for _ in pcts for k in keys])
+batch = jax.vmap(lambda k, kg: sim.scenario(g, k, 0.25, load_kg=kg))(key, load_kg)
+res = jax.device_get(sim.make_batched_rollout(cfg)(batch)[0])
 for units in ("body", "unloaded"):
     t, p, z, x, f = (
         np.asarray(a).reshape(len(pcts), -1) for a in fitness.fitness_terms(res, units)
