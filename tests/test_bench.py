@@ -15,6 +15,8 @@ TINY = ["--sizes", "4", "--steps", "20", "--episode-seconds", "0.1", "--cpu-roll
         "--repeats", "1", "--cpu-threads", "2", "--fast-compile"]  # fmt: skip
 ROW_KEYS = {"rollouts", "steps", "trace_s", "compile_s", "run_s", "run_s_mean", "run_s_min",
             "steps_per_s", "peak_bytes_in_use", "compiled_bytes"}  # fmt: skip
+# One worker builds the module's `report` (a ~60 s bench run); split over two, each built its own.
+pytestmark = pytest.mark.xdist_group("bench")
 
 
 @pytest.fixture(scope="module")

@@ -30,6 +30,8 @@ GA_CFG = ga.GAConfig(islands=1, pop=3)
 # vmap of 2 walks vs 6): 4 devices x 2 walks and 1 device x 6 agree to ~1e-5 here, so floats are
 # compared to RTOL. The sharding adds nothing: 2 processes x 2 devices match 1 x 4 bit for bit.
 RTOL = 1e-3
+# One worker builds `runs` (four tango.py runs, ~95 s); split over two, each built its own.
+pytestmark = pytest.mark.xdist_group("shard")
 
 
 def _env(devices: int, cache: Path | None = None) -> dict:
