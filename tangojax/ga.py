@@ -168,8 +168,9 @@ def _raw_key(key) -> jax.Array:
 def init(key: jax.Array, cfg: GAConfig, num_genes: int, seed_genome=None) -> GAState:
     """Random genomes U[0,1]^genes, fitness -inf, generation 0. `key`: raw or typed.
 
-    With `seed_genome` (num_genes,), the population starts as that genome mutated once with
-    m = cfg.mutation_init instead (one exact copy per island), e.g. to start from a hand-set design.
+    With `seed_genome` (num_genes,), the population starts as that genome mutated once as the GA
+    mutates, m = cfg.mutation_init on each gene with probability cfg.mutation_gene_prob (one
+    exact copy per island), e.g. to start from a hand-set design or an evolved champion.
     """
     if seed_genome is None:
         return _init(_raw_key(key), cfg, num_genes, None)
@@ -186,7 +187,12 @@ def _init(key: jax.Array, cfg: GAConfig, num_genes: int, seed_genome) -> GAState
     if seed_genome is None:
         genomes = jax.random.uniform(k_genomes, shape, jnp.float32)
     else:
-        genomes = mutate(k_genomes, jnp.broadcast_to(seed_genome, shape), cfg.mutation_init)
+        base = jnp.broadcast_to(seed_genome, shape)
+        genomes = mutate(k_genomes, base, cfg.mutation_init)
+        # as the GA mutates: with every gene moved, 7 % of climb 4's kin carried 200 %, not 49 %
+        if cfg.mutation_gene_prob < 1:
+            pick = jax.random.uniform(jax.random.fold_in(k_genomes, 1), shape)
+            genomes = jnp.where(pick < cfg.mutation_gene_prob, genomes, base)
         genomes = genomes.at[:, 0].set(seed_genome)
     es_state = None if cfg.strategy == PAPER else es.init(k_es, cfg, genomes)
     f32 = jnp.float32

@@ -183,6 +183,23 @@ def test_init_state_shapes_dtypes_and_bounds():
     assert np.array_equal(s2.genomes, s.genomes)
 
 
+def test_a_seeded_population_is_mutated_as_the_ga_mutates():
+    """ga.init from a genome: one exact copy per island; the others move about
+    mutation_gene_prob of their genes by U[-m/2, m/2] (every gene when it is 1, as before)."""
+    seed = jnp.full(50, 0.5)
+    for p in (0.1, 1.0):
+        cfg = ga.GAConfig(islands=2, pop=1000, mutation_init=0.4, mutation_gene_prob=p)
+        g = np.asarray(ga.init(KEY, cfg, 50, seed_genome=seed).genomes)
+        np.testing.assert_array_equal(g[:, 0], 0.5)
+        d = g[:, 1:] - 0.5
+        assert abs((d != 0).mean() - p) < 0.01
+        assert np.abs(d).max() <= 0.2 + 1e-6
+        np.testing.assert_allclose(d[d != 0].var(), 0.4**2 / 12, rtol=0.03)
+    dense = ga.GAConfig(islands=2, pop=1000, mutation_init=0.4)
+    unseeded = ga.init(KEY, dense, 50).genomes
+    assert float(unseeded.min()) < 0.01 and float(unseeded.max()) > 0.99  # U[0, 1], unchanged
+
+
 def test_same_seed_same_result_other_seed_differs(shared_step):
     def run(seed):
         s = ga.init(jax.random.PRNGKey(seed), SHARED_CFG, 4)

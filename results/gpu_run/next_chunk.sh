@@ -5,6 +5,8 @@
 #   L=520 RUN=g6 bash results/gpu_run/next_chunk.sh     # G6 (loads up to 200 %) from 30
 #   L=520 RUN=g7 bash results/gpu_run/next_chunk.sh     # G7 (loads up to 180 %) from 30
 #   L=520 RUN=g8 bash results/gpu_run/next_chunk.sh     # G8: G6 with --fitness-units unloaded
+#     (G8 starts after session 16's fix: a seeded population is mutated as the GA mutates, on
+#     --mutation-prob of its genes; G6/G7 resume from populations where every gene moved)
 # First here: cp -r results/gpu_run/$RUN runs/$RUN if runs/$RUN is missing. Back here:
 #   tar xzf <files_at>/$RUN.tgz -C runs && cp runs/$RUN/{config.json,metrics.jsonl,champion.npz} results/gpu_run/$RUN/
 #   (and the newest checkpoint only into results/gpu_run/$RUN/checkpoints).
