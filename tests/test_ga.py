@@ -7,7 +7,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from tangojax import champion, ga, problems
+from tangojax import champion, ga, operators, problems
 
 KEY = jax.random.PRNGKey(0)
 TRACES = []  # appended only while the shared fitness function is being traced
@@ -195,9 +195,11 @@ def test_a_seeded_population_is_mutated_as_the_ga_mutates():
         assert abs((d != 0).mean() - p) < 0.01
         assert np.abs(d).max() <= 0.2 + 1e-6
         np.testing.assert_allclose(d[d != 0].var(), 0.4**2 / 12, rtol=0.03)
-    dense = ga.GAConfig(islands=2, pop=1000, mutation_init=0.4)
-    unseeded = ga.init(KEY, dense, 50).genomes
-    assert float(unseeded.min()) < 0.01 and float(unseeded.max()) > 0.99  # U[0, 1], unchanged
+    # p = 1 draws what it drew before the gene probability applied (same key, same uniforms), so
+    # runs seeded with --mutation-prob 1 start as before; eager vs jit differ by an ulp
+    k_genomes = jax.random.split(jax.random.wrap_key_data(KEY), 3)[1]
+    want = operators.mutate(k_genomes, jnp.broadcast_to(seed, g.shape), 0.4).at[:, 0].set(seed)
+    np.testing.assert_allclose(g, np.asarray(want), rtol=0, atol=6e-8)
 
 
 def test_same_seed_same_result_other_seed_differs(shared_step):
