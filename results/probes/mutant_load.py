@@ -7,7 +7,9 @@ Draws --mutants children per mutation size m with `operators.mutate` as the GA a
 (every gene with probability --gene-prob gets U[-m/2, m/2], clipped to [0, 1]), then walks the
 genome and every child pushed to 0.25 m/s for --seconds unloaded and with --load % of its own
 body mass on the torso, one key (split(--seed)[0]) for all, in one batched call. Prints, per m,
-the fraction of children up the whole walk at each load and their mean torque per metre.
+the fraction of children up the whole walk at each load and the torque-per-metre ratio (200 %
+over 0 %) of those up at both; --save DIR also writes the --top children of lowest ratio as
+DIR/mutant_<index>.npz.
 """
 
 import argparse

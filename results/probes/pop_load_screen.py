@@ -8,8 +8,8 @@ Each genome walks once per load (key split(--seed)[0], kept apart from load.py's
 test stays unseen), pushed to 0.25 m/s for 240 s (60 m), as `experiments/load.py` walks, in one
 batched call per run with the run's own wiring (its champion.npz's eval_* settings). Prints, per
 run, the genomes that covered the distance (±2 %) at every load, ranked by their torque-per-metre
-ratio of the heaviest load over 0 %, and writes pop_load_screen.json beside this file (--out to
-change).
+ratio of the heaviest load over 0 %; saves the --top of them as RUN/screen_<index>.npz (for
+load.py and velocity.py) and writes pop_load_screen.json beside this file (--out to change).
 """
 
 import argparse
