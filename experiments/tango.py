@@ -72,6 +72,7 @@ EVAL_FLAGS = {
     "max_speed_m_s": "--max-speed-m-s",
     "standing_trials": "--standing-trials",
     "max_load_pct": "--max-load-pct",
+    "heavy_trials": "--heavy-trials",
     "fitness_units": "--fitness-units",
 }
 # Evaluation settings added after runs were checkpointed, with the value those runs had: a
@@ -84,6 +85,7 @@ LATER_EVAL_DEFAULTS = {
     "eval.direction_score": "worse",
     "eval.standing_trials": 0,
     "eval.max_load_pct": 0.0,
+    "eval.heavy_trials": 0,
     "eval.push_off_deadzone": 0.0,
     "eval.ankle_torque_nm": 100.0,
     "eval.hip_torque_nm": 100.0,
@@ -262,6 +264,14 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="biped: each trial carries an extra torso load drawn from U[0, this] %% of the "
         "body's mass, as Fig. 6's walks do up to 200 (default 0: unloaded, the paper)",
+    )
+    a(
+        "--heavy-trials",
+        type=_nonneg_int,
+        default=None,
+        help="biped: how many of the --trials (pushed, the last ones) carry exactly "
+        "--max-load-pct instead of a drawn load, so that dropping the heaviest load costs "
+        "fitness in every evaluation; --select-trials keeps the share, at least 1 (default 0)",
     )
     a(
         "--fitness-units",

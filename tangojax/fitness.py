@@ -53,6 +53,11 @@ class EvalConfig:
     # unloaded (0, the paper) and Fig. 6 then walks with up to 200 %. In "body" units p and f
     # are measured against the loaded weight, so carrying is not scored as wasted torque
     max_load_pct: float = 0.0
+    # the last `heavy_trials` of the `trials` (pushed, after the standing ones) carry exactly
+    # max_load_pct instead of a draw: a drawn load is above 150 % in only a quarter of the trials
+    # at 200 %, and GA runs so scored lost their 200 % carriers (results/EVOLUTION.md, session
+    # 16); a fixed heaviest trial makes that loss cost fitness in every evaluation. 0: all drawn
+    heavy_trials: int = 0
 
     def wiring(self) -> controller.Wiring:
         # by name, from Wiring's own fields: a new wiring switch cannot be dropped here
@@ -79,6 +84,12 @@ class EvalConfig:
                              f"got {self.fitness_units!r}")  # fmt: skip
         if not 0 <= self.max_load_pct < float("inf"):
             raise ValueError(f"max_load_pct must be a finite value ≥ 0, got {self.max_load_pct}")
+        pushed = self.trials - self.standing_trials
+        if not 0 <= self.heavy_trials <= pushed:
+            raise ValueError(f"heavy_trials must be in [0, trials - standing_trials = {pushed}], "
+                             f"got {self.heavy_trials}")  # fmt: skip
+        if self.heavy_trials and not self.max_load_pct > 0:
+            raise ValueError("heavy_trials needs max_load_pct > 0 (the load they carry)")
         if self.internal_noise < 0 or self.external_noise < 0:
             raise ValueError("noise levels must be ≥ 0")
         self.wiring().validate()
@@ -153,6 +164,8 @@ def trial_scenarios(key: jax.Array, genomes: jax.Array, cfg: EvalConfig) -> sim.
     load_kg = full(0.0)
     if cfg.max_load_pct > 0:  # static: the paper's unloaded evaluation draws nothing
         frac = jax.random.uniform(k_load, (cfg.trials, 1), maxval=cfg.max_load_pct / 100)
+        heavy = jnp.arange(cfg.trials)[:, None] >= cfg.trials - cfg.heavy_trials
+        frac = jnp.where(heavy, cfg.max_load_pct / 100, frac)  # the other trials keep their draws
         mass_kg = jax.vmap(sim.body_mass_kg)(genes)
         load_kg = (mass_kg[:, None, None] * jnp.broadcast_to(frac, (cfg.trials, 2))).reshape(-1)
     return sim.Scenario(
@@ -222,9 +235,14 @@ SELECT_STREAM = 0x5E1EC7  # folded into the selection seed: its draws are no tra
 
 
 def select_config(cfg: EvalConfig, trials: int) -> EvalConfig:
-    """`cfg` with `trials` trials, the unpushed share of them kept (rounded)."""
+    """`cfg` with `trials` trials, the unpushed and the heaviest shares of them kept (rounded;
+    at least one heaviest trial if `cfg` has any, so that the champion is chosen carrying it)."""
     standing = round(cfg.standing_trials * trials / cfg.trials)
-    return dataclasses.replace(cfg, trials=trials, standing_trials=standing)
+    heavy = round(cfg.heavy_trials * trials / cfg.trials)
+    if cfg.heavy_trials:
+        heavy = max(1, heavy)
+    heavy = min(heavy, trials - standing)
+    return dataclasses.replace(cfg, trials=trials, standing_trials=standing, heavy_trials=heavy)
 
 
 def make_select_fn(cfg: EvalConfig, trials: int, seed: int = 0, base_model=None, mesh=None):

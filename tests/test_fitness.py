@@ -1,5 +1,7 @@
 """Equation (2) and the population evaluation: one compile, NaN isolation, worse-of-two, mean."""
 
+import dataclasses
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -136,6 +138,40 @@ def test_training_loads_are_a_shared_fraction_of_each_body_and_leave_speeds_alon
     assert float(model_kg) == pytest.approx(want_kg, rel=1e-4)  # in the MJX model
     with pytest.raises(ValueError, match="max_load_pct"):
         fitness.make_evaluate(fitness.EvalConfig(max_load_pct=-1.0))
+
+
+def test_heavy_trials_carry_the_full_load_and_the_other_trials_keep_their_draws():
+    genomes = population()
+
+    def loads(cfg):  # (individual, trial, direction) kg, and the targets (m/s)
+        sc = fitness.trial_scenarios(jax.random.PRNGKey(4), genomes, cfg)
+        shape = (3, cfg.trials, 2)
+        return np.asarray(sc.load_kg).reshape(shape), np.asarray(sc.target_velocity_m_s)
+
+    base = fitness.EvalConfig(trials=5, standing_trials=1, max_load_pct=200.0)
+    cfg = fitness.EvalConfig(trials=5, standing_trials=1, max_load_pct=200.0, heavy_trials=2)
+    (kg, v), (kg0, v0) = loads(cfg), loads(base)
+    mass_kg = np.asarray(jax.vmap(sim.body_mass_kg)(genomes.astype(jnp.float32)))
+    np.testing.assert_allclose(kg[:, 3:], 2.0 * mass_kg[:, None, None] * np.ones((3, 2, 2)),
+                               rtol=1e-6)  # fmt: skip
+    np.testing.assert_array_equal(kg[:, :3], kg0[:, :3])  # the drawn ones, as without heavy
+    assert np.all(kg0[:, 3:] < 2.0 * mass_kg[:, None, None])  # which the draws did not reach
+    np.testing.assert_array_equal(v, v0)  # pushed as before: the speeds do not move
+    assert np.all(np.abs(v.reshape(3, 5, 2)[:, 3:]) >= cfg.min_speed_m_s)
+    with pytest.raises(ValueError, match="heavy_trials must be in"):
+        fitness.make_evaluate(fitness.EvalConfig(trials=3, standing_trials=2, heavy_trials=2,
+                                                 max_load_pct=200.0))  # fmt: skip
+    with pytest.raises(ValueError, match="heavy_trials needs max_load_pct"):
+        fitness.make_evaluate(fitness.EvalConfig(trials=3, heavy_trials=1))
+    # champion selection keeps the share, and at least one heaviest trial
+    sel = fitness.select_config(cfg, 10)
+    assert (sel.trials, sel.standing_trials, sel.heavy_trials) == (10, 2, 4)
+    sel = fitness.select_config(dataclasses.replace(cfg, trials=20), 4)
+    assert (sel.standing_trials, sel.heavy_trials) == (0, 1)
+    sel = fitness.select_config(fitness.EvalConfig(trials=2, standing_trials=1, heavy_trials=1,
+                                                   max_load_pct=50.0), 3)  # fmt: skip
+    assert (sel.standing_trials, sel.heavy_trials) == (2, 1)  # rounding 1.5 + 1.5 kept to 3
+    sel.validate()
 
 
 def test_bad_config_is_refused():
