@@ -7,6 +7,8 @@
 #   L=520 RUN=g8 bash results/gpu_run/next_chunk.sh     # G8: G6 with --fitness-units unloaded
 #     (G8 starts after session 16's fix: a seeded population is mutated as the GA mutates, on
 #     --mutation-prob of its genes; G6/G7 resume from populations where every gene moved)
+#   L=520 RUN=g9 bash results/gpu_run/next_chunk.sh     # G9: G8 with --heavy-trials 2 (session 17:
+#     2 of the 10 trials carry exactly 200 %, so that losing the carrier costs fitness)
 # First here: cp -r results/gpu_run/$RUN runs/$RUN if runs/$RUN is missing. Back here:
 #   tar xzf <files_at>/$RUN.tgz -C runs && cp runs/$RUN/{config.json,metrics.jsonl,champion.npz} results/gpu_run/$RUN/
 #   (and the newest checkpoint only into results/gpu_run/$RUN/checkpoints).
@@ -14,12 +16,13 @@ python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upg
 nvidia-smi --query-gpu=name --format=csv,noheader
 A="--islands 2 --pop 50 --standing-trials 3 --max-speed-m-s 0.35 --push-off-deadzone 0.1 --knee-pressure stance --knee-extend-rad-s 1 --max-flight-s 0.05 --chunk 10 --checkpoint-every 10 --no-progress"
 H="--generations 1000 --mutation 0.08 --mutation-prob 0.1 --mutation-decay 100 --select-trials 20 --select-top 4 --init results/probes/climb4.npz --ankle-torque-nm 150"
-case ${RUN:?set RUN=g4, g6, g7 or g8} in
+case ${RUN:?set RUN=g4, g6, g7, g8 or g9} in
   g4) X="--generations ${G4:-800} --seed 3 --init results/champion.npz --mutation 0.16 --mutation-prob 0.1 --mutation-decay 150 --max-load-pct 80" ;;
   g6) X="$H --seed 6 --max-load-pct 200" ;;
   g7) X="$H --seed 7 --max-load-pct 180" ;;
   g8) X="$H --seed 8 --max-load-pct 200 --fitness-units unloaded" ;;
-  *) echo "next_chunk.sh: RUN must be g4, g6, g7 or g8, got '$RUN'" >&2; exit 2 ;;
+  g9) X="$H --seed 9 --max-load-pct 200 --fitness-units unloaded --heavy-trials 2" ;;
+  *) echo "next_chunk.sh: RUN must be g4, g6, g7, g8 or g9, got '$RUN'" >&2; exit 2 ;;
 esac
 R=$([ -d runs/$RUN/checkpoints ] && echo --resume)  # a run's first chunk starts it
 experiments/gpu_chunk.sh runs/$RUN "${L:-520}" "$OUT" -- $A $X $R --out runs/$RUN --compile-cache runs/jc_$RUN > $OUT/$RUN.log 2>&1
