@@ -73,6 +73,7 @@ EVAL_FLAGS = {
     "standing_trials": "--standing-trials",
     "max_load_pct": "--max-load-pct",
     "heavy_trials": "--heavy-trials",
+    "heavy_seconds": "--heavy-seconds",
     "fitness_units": "--fitness-units",
 }
 # Evaluation settings added after runs were checkpointed, with the value those runs had: a
@@ -86,6 +87,7 @@ LATER_EVAL_DEFAULTS = {
     "eval.standing_trials": 0,
     "eval.max_load_pct": 0.0,
     "eval.heavy_trials": 0,
+    "eval.heavy_seconds": 0.0,
     "eval.push_off_deadzone": 0.0,
     "eval.ankle_torque_nm": 100.0,
     "eval.hip_torque_nm": 100.0,
@@ -272,6 +274,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="biped: how many of the --trials (pushed, the last ones) carry exactly "
         "--max-load-pct instead of a drawn load, so that dropping the heaviest load costs "
         "fitness in every evaluation; --select-trials keeps the share, at least 1 (default 0)",
+    )
+    a(
+        "--heavy-seconds",
+        type=_float_in(0.0, math.inf),
+        default=None,
+        help="biped: with --heavy-trials, how long each of them lasts in s, so that a fall under "
+        "the heavy load costs more of t (default 0: --episode-seconds)",
     )
     a(
         "--fitness-units",

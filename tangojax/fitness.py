@@ -58,14 +58,22 @@ class EvalConfig:
     # at 200 %, and GA runs so scored lost their 200 % carriers (results/EVOLUTION.md, session
     # 16); a fixed heaviest trial makes that loss cost fitness in every evaluation. 0: all drawn
     heavy_trials: int = 0
+    # how long each heavy trial lasts, s (0: episode_seconds). A 200 % walk that falls about 7 s
+    # into a 10 s trial keeps 70 % of its t (A37, session 17), so a longer heavy trial makes
+    # the fall cost more. The batch then runs this long; the other walks stop at episode_seconds
+    heavy_seconds: float = 0.0
 
     def wiring(self) -> controller.Wiring:
         # by name, from Wiring's own fields: a new wiring switch cannot be dropped here
         names = (f.name for f in dataclasses.fields(controller.Wiring))
         return controller.Wiring(**{k: getattr(self, k) for k in names})
 
+    def longest_seconds(self) -> float:
+        """The longest walk of an evaluation, s: the heavy trials' if they last longer."""
+        return max(self.episode_seconds, self.heavy_seconds if self.heavy_trials else 0.0)
+
     def sim_config(self) -> sim.SimConfig:
-        return sim.SimConfig(seconds=self.episode_seconds, early_exit=self.early_exit,
+        return sim.SimConfig(seconds=self.longest_seconds(), early_exit=self.early_exit,
                              wiring=self.wiring(), max_flight_s=self.max_flight_s)  # fmt: skip
 
     def validate(self) -> None:
@@ -90,6 +98,10 @@ class EvalConfig:
                              f"got {self.heavy_trials}")  # fmt: skip
         if self.heavy_trials and not self.max_load_pct > 0:
             raise ValueError("heavy_trials needs max_load_pct > 0 (the load they carry)")
+        if not 0 <= self.heavy_seconds < float("inf"):
+            raise ValueError(f"heavy_seconds must be a finite value ≥ 0, got {self.heavy_seconds}")
+        if self.heavy_seconds and not self.heavy_trials:
+            raise ValueError("heavy_seconds needs heavy_trials > 0 (the trials it lengthens)")
         if self.internal_noise < 0 or self.external_noise < 0:
             raise ValueError("noise levels must be ≥ 0")
         self.wiring().validate()
@@ -162,9 +174,9 @@ def trial_scenarios(key: jax.Array, genomes: jax.Array, cfg: EvalConfig) -> sim.
     m = flat_genes.shape[0]
     full = lambda v: jnp.full((m,), v, jnp.float32)  # noqa: E731
     load_kg = full(0.0)
+    heavy = jnp.arange(cfg.trials)[:, None] >= cfg.trials - cfg.heavy_trials  # (trials, 1)
     if cfg.max_load_pct > 0:  # static: the paper's unloaded evaluation draws nothing
         frac = jax.random.uniform(k_load, (cfg.trials, 1), maxval=cfg.max_load_pct / 100)
-        heavy = jnp.arange(cfg.trials)[:, None] >= cfg.trials - cfg.heavy_trials
         frac = jnp.where(heavy, cfg.max_load_pct / 100, frac)  # the other trials keep their draws
         mass_kg = jax.vmap(sim.body_mass_kg)(genes)
         load_kg = (mass_kg[:, None, None] * jnp.broadcast_to(frac, (cfg.trials, 2))).reshape(-1)
@@ -175,8 +187,9 @@ def trial_scenarios(key: jax.Array, genomes: jax.Array, cfg: EvalConfig) -> sim.
         internal_noise=full(cfg.internal_noise),
         external_noise=full(cfg.external_noise),
         load_kg=load_kg,
-        duration_s=full(cfg.episode_seconds),
-    )
+        duration_s=rep(jnp.where(heavy, cfg.heavy_seconds or cfg.episode_seconds,
+                                 jnp.full((cfg.trials, 2), cfg.episode_seconds, jnp.float32))),
+    )  # fmt: skip
 
 
 def _walker(cfg: EvalConfig, base_model, mesh):
@@ -193,7 +206,23 @@ def _walker(cfg: EvalConfig, base_model, mesh):
     def walks(sc):
         return shard.map_batch(walk, sc, mesh, m) if sharded else sim.map_walks(walk, sc, m)
 
+    if cfg.longest_seconds() > cfg.episode_seconds:  # static: equal walks keep their order
+        return by_duration(walks)
     return walks
+
+
+def by_duration(walks):
+    """`walks` run on the scenarios sorted by `duration_s`, its results put back in their order:
+    the CPU's sub-batches (`sim.map_walks`) each last as long as their longest walk, so the
+    long walks go together and the short ones do not wait for them."""
+
+    def sorted_walks(sc):
+        order = jnp.argsort(sc.duration_s, stable=True)
+        res = walks(jax.tree.map(lambda a: a[order], sc))
+        back = jnp.argsort(order)
+        return jax.tree.map(lambda a: a[back], res)
+
+    return sorted_walks
 
 
 def _reduce(res: sim.Result, n: int, cfg: EvalConfig):

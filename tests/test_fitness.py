@@ -174,6 +174,38 @@ def test_heavy_trials_carry_the_full_load_and_the_other_trials_keep_their_draws(
     sel.validate()
 
 
+def test_heavy_seconds_lengthen_only_the_heavy_trials():
+    genomes = population(n=1)
+    cfg = fitness.EvalConfig(trials=2, episode_seconds=0.2, max_load_pct=50.0, heavy_trials=1,
+                             heavy_seconds=0.4)  # fmt: skip
+    dur = np.asarray(fitness.trial_scenarios(jax.random.PRNGKey(4), genomes, cfg).duration_s)
+    np.testing.assert_allclose(dur, [0.2, 0.2, 0.4, 0.4])  # (trial, direction) of the one genome
+    assert cfg.longest_seconds() == 0.4 and cfg.sim_config().n_steps == round(0.4 / 0.005)
+    _, res = fitness.make_evaluate(cfg)(jax.random.PRNGKey(4), genomes)
+    # it stands through both (the hand-set genome stands for 0.3 s in CFG's trials)
+    np.testing.assert_allclose(np.asarray(res.seconds_walked)[0], [[0.2, 0.2], [0.4, 0.4]],
+                               atol=1e-6)  # fmt: skip
+    with pytest.raises(ValueError, match="heavy_seconds needs heavy_trials"):
+        fitness.make_evaluate(fitness.EvalConfig(heavy_seconds=30.0))
+    with pytest.raises(ValueError, match="heavy_seconds must be"):
+        fitness.make_evaluate(dataclasses.replace(cfg, heavy_seconds=-1.0))
+
+
+def test_by_duration_sorts_the_walks_and_puts_the_results_back():
+    cfg = fitness.EvalConfig(trials=3, episode_seconds=0.2, max_load_pct=50.0, heavy_trials=1,
+                             heavy_seconds=0.5)  # fmt: skip
+    sc = fitness.trial_scenarios(jax.random.PRNGKey(4), population(), cfg)
+    seen = []
+
+    def walks(s):  # stands in for the rollout: one number per walk, from its own scenario
+        seen.append(np.asarray(s.duration_s))
+        return s.load_kg * 10.0 + s.duration_s
+
+    out = fitness.by_duration(walks)(sc)
+    np.testing.assert_array_equal(out, np.asarray(sc.load_kg) * 10.0 + np.asarray(sc.duration_s))
+    assert np.all(np.diff(seen[0]) >= 0) and seen[0][-1] == np.float32(0.5)  # long ones last
+
+
 def test_bad_config_is_refused():
     with pytest.raises(ValueError, match="trials"):
         fitness.make_evaluate(fitness.EvalConfig(trials=0))

@@ -9,6 +9,8 @@
 #     --mutation-prob of its genes; G6/G7 resume from populations where every gene moved)
 #   L=520 RUN=g9 bash results/gpu_run/next_chunk.sh     # G9: G8 with --heavy-trials 2 (session 17:
 #     2 of the 10 trials carry exactly 200 %, so that losing the carrier costs fitness)
+#   L=520 RUN=g10 bash results/gpu_run/next_chunk.sh    # G10: G9 with --heavy-seconds 30 (A37 lost
+#     the carrier with 10 s heavy trials: a fall about 7 s in kept 70 % of t)
 # First here: cp -r results/gpu_run/$RUN runs/$RUN if runs/$RUN is missing. Back here:
 #   tar xzf <files_at>/$RUN.tgz -C runs && cp runs/$RUN/{config.json,metrics.jsonl,champion.npz} results/gpu_run/$RUN/
 #   (and the newest checkpoint only into results/gpu_run/$RUN/checkpoints).
@@ -16,13 +18,14 @@ python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upg
 nvidia-smi --query-gpu=name --format=csv,noheader
 A="--islands 2 --pop 50 --standing-trials 3 --max-speed-m-s 0.35 --push-off-deadzone 0.1 --knee-pressure stance --knee-extend-rad-s 1 --max-flight-s 0.05 --chunk 10 --checkpoint-every 10 --no-progress"
 H="--generations 1000 --mutation 0.08 --mutation-prob 0.1 --mutation-decay 100 --select-trials 20 --select-top 4 --init results/probes/climb4.npz --ankle-torque-nm 150"
-case ${RUN:?set RUN=g4, g6, g7, g8 or g9} in
+case ${RUN:?set RUN=g4, g6, g7, g8, g9 or g10} in
   g4) X="--generations ${G4:-800} --seed 3 --init results/champion.npz --mutation 0.16 --mutation-prob 0.1 --mutation-decay 150 --max-load-pct 80" ;;
   g6) X="$H --seed 6 --max-load-pct 200" ;;
   g7) X="$H --seed 7 --max-load-pct 180" ;;
   g8) X="$H --seed 8 --max-load-pct 200 --fitness-units unloaded" ;;
   g9) X="$H --seed 9 --max-load-pct 200 --fitness-units unloaded --heavy-trials 2" ;;
-  *) echo "next_chunk.sh: RUN must be g4, g6, g7, g8 or g9, got '$RUN'" >&2; exit 2 ;;
+  g10) X="$H --seed 10 --max-load-pct 200 --fitness-units unloaded --heavy-trials 2 --heavy-seconds 30" ;;
+  *) echo "next_chunk.sh: RUN must be g4, g6, g7, g8, g9 or g10, got '$RUN'" >&2; exit 2 ;;
 esac
 R=$([ -d runs/$RUN/checkpoints ] && echo --resume)  # a run's first chunk starts it
 experiments/gpu_chunk.sh runs/$RUN "${L:-520}" "$OUT" -- $A $X $R --out runs/$RUN --compile-cache runs/jc_$RUN > $OUT/$RUN.log 2>&1

@@ -5,10 +5,13 @@
 The 20 fixed trials of `--select-trials 20 --select-seed 0` under G5's evaluation
 (results/gpu_run/g5/config.json: loads U[0, 200 %], speeds U[0.1, 0.35] m/s, 3 unpushed):
 each genome's score, and per trial (sorted by load) the seconds walked forward and backward
-and the trial's fitness (the worse direction).
+and the trial's fitness (the worse direction). Another run's selection trials (session 17):
+
+    python results/probes/select_scores.py runs/cpu37 results/champion.npz runs/cpu37/champion.npz
 """
 
 import json
+import sys
 
 import jax
 import jax.numpy as jnp
@@ -17,20 +20,27 @@ import numpy as np
 from tangojax import fitness, genome, sim
 
 NAMES = ["results/probes/g4_gen417.npz", "results/probes/g5_gen45.npz", "results/champion.npz"]
+RUN = "results/gpu_run/g5"
+if len(sys.argv) > 2:
+    RUN, NAMES = sys.argv[1], sys.argv[2:]
 
-eval_dict = json.load(open("results/gpu_run/g5/config.json"))["eval"]
-cfg = fitness.select_config(fitness.EvalConfig(**eval_dict), 20)
-key = jax.random.fold_in(jax.random.PRNGKey(0), fitness.SELECT_STREAM)  # make_select_fn's key
+config = json.load(open(f"{RUN}/config.json"))
+cfg = fitness.select_config(fitness.EvalConfig(**config["eval"]), config["run"]["select.trials"])
+seed = config["run"]["select.seed"]
+key = jax.random.fold_in(jax.random.PRNGKey(seed), fitness.SELECT_STREAM)  # make_select_fn's key
 genes = jnp.stack([jnp.asarray(genome.load(n)[0], jnp.float32) for n in NAMES])
 score, res = fitness.make_evaluate(cfg)(key, genes)
-load_kg = np.asarray(fitness.trial_scenarios(key, genes, cfg).load_kg).reshape(len(NAMES), 20, 2)
+shape = (len(NAMES), cfg.trials, 2)
+load_kg = np.asarray(fitness.trial_scenarios(key, genes, cfg).load_kg).reshape(shape)
 per_trial = np.asarray(fitness.fitness_from_result(res, cfg.fitness_units)).min(axis=-1)
 walked_s = np.asarray(res.seconds_walked)
 mass_kg = np.asarray(jax.vmap(sim.body_mass_kg)(genes))
 for i, name in enumerate(NAMES):
     pct = 100 * load_kg[i, :, 0] / mass_kg[i]
     order = np.argsort(pct)
-    print(f"{name}: score {float(score[i]):.3f} over 20 trials (body {mass_kg[i]:.1f} kg)")
+    print(
+        f"{name}: score {float(score[i]):.3f} over {cfg.trials} trials (body {mass_kg[i]:.1f} kg)"
+    )
     print("  load %  ", " ".join(f"{v:5.0f}" for v in pct[order]))
     print("  t fwd s ", " ".join(f"{v:5.1f}" for v in walked_s[i, order, 0]))
     print("  t bwd s ", " ".join(f"{v:5.1f}" for v in walked_s[i, order, 1]))
