@@ -74,6 +74,8 @@ EVAL_FLAGS = {
     "max_load_pct": "--max-load-pct",
     "heavy_trials": "--heavy-trials",
     "heavy_seconds": "--heavy-seconds",
+    "heavy_direction_score": "--heavy-direction-score",
+    "heavy_speed_m_s": "--heavy-speed-m-s",
     "fitness_units": "--fitness-units",
 }
 # Evaluation settings added after runs were checkpointed, with the value those runs had: a
@@ -88,6 +90,8 @@ LATER_EVAL_DEFAULTS = {
     "eval.max_load_pct": 0.0,
     "eval.heavy_trials": 0,
     "eval.heavy_seconds": 0.0,
+    "eval.heavy_direction_score": "",
+    "eval.heavy_speed_m_s": 0.0,
     "eval.push_off_deadzone": 0.0,
     "eval.ankle_torque_nm": 100.0,
     "eval.hip_torque_nm": 100.0,
@@ -281,6 +285,21 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="biped: with --heavy-trials, how long each of them lasts in s, so that a fall under "
         "the heavy load costs more of t (default 0: --episode-seconds)",
+    )
+    a(
+        "--heavy-direction-score",
+        choices=("worse", "mean", "forward", "backward"),
+        default=None,
+        help="biped: with --heavy-trials, how their forward and backward walks combine, as "
+        "--direction-score does for all (default: --direction-score); 'forward' scores the "
+        "loaded walk that Fig. 6 tests",
+    )
+    a(
+        "--heavy-speed-m-s",
+        type=_float_in(0.0, math.inf),
+        default=None,
+        help="biped: with --heavy-trials, their push target in m/s (default 0: drawn as the "
+        "other trials'; Fig. 6 pushes to 0.25)",
     )
     a(
         "--fitness-units",

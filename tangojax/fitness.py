@@ -62,6 +62,12 @@ class EvalConfig:
     # into a 10 s trial keeps 70 % of its t (A37, session 17), so a longer heavy trial makes
     # the fall cost more. The batch then runs this long; the other walks stop at episode_seconds
     heavy_seconds: float = 0.0
+    # how the heavy trials' two walks combine ("": as direction_score). The champion of session
+    # 13 carries 200 % forward, as Fig. 6 walks, but falls backward within 2.4 s, as every genome
+    # of A37 did, so the worse of two gave the heavy trials no signal (session 17); "forward"
+    heavy_direction_score: str = ""
+    # the heavy trials' push target, m/s (0: drawn as the others'; Fig. 6 pushes to 0.25)
+    heavy_speed_m_s: float = 0.0
 
     def wiring(self) -> controller.Wiring:
         # by name, from Wiring's own fields: a new wiring switch cannot be dropped here
@@ -102,6 +108,14 @@ class EvalConfig:
             raise ValueError(f"heavy_seconds must be a finite value ≥ 0, got {self.heavy_seconds}")
         if self.heavy_seconds and not self.heavy_trials:
             raise ValueError("heavy_seconds needs heavy_trials > 0 (the trials it lengthens)")
+        if self.heavy_direction_score:
+            check_direction_score(self.heavy_direction_score, "heavy_direction_score")
+        if not 0 <= self.heavy_speed_m_s < float("inf"):
+            raise ValueError(f"heavy_speed_m_s must be a finite value ≥ 0, got "
+                             f"{self.heavy_speed_m_s}")  # fmt: skip
+        for name in ("heavy_direction_score", "heavy_speed_m_s"):
+            if getattr(self, name) and not self.heavy_trials:
+                raise ValueError(f"{name} needs heavy_trials > 0 (the trials it sets)")
         if self.internal_noise < 0 or self.external_noise < 0:
             raise ValueError("noise levels must be ≥ 0")
         self.wiring().validate()
@@ -150,11 +164,10 @@ def combine_directions(per_dir: jax.Array, how: str = "worse") -> jax.Array:
     return per_dir[..., 0 if how == "forward" else 1]
 
 
-def check_direction_score(how: str) -> None:
-    """ValueError naming `direction_score` unless `how` is one of DIRECTION_SCORES."""
+def check_direction_score(how: str, name: str = "direction_score") -> None:
+    """ValueError naming `name` unless `how` is one of DIRECTION_SCORES."""
     if how not in DIRECTION_SCORES:
-        raise ValueError(f"direction_score must be one of {', '.join(DIRECTION_SCORES)}, "
-                         f"got {how!r}")  # fmt: skip
+        raise ValueError(f"{name} must be one of {', '.join(DIRECTION_SCORES)}, got {how!r}")
 
 
 def trial_scenarios(key: jax.Array, genomes: jax.Array, cfg: EvalConfig) -> sim.Scenario:
@@ -166,6 +179,9 @@ def trial_scenarios(key: jax.Array, genomes: jax.Array, cfg: EvalConfig) -> sim.
         k_speed, (cfg.trials, 2), minval=cfg.min_speed_m_s, maxval=cfg.max_speed_m_s
     )
     speeds = jnp.where(jnp.arange(cfg.trials)[:, None] < cfg.standing_trials, 0.0, speeds)
+    heavy = jnp.arange(cfg.trials)[:, None] >= cfg.trials - cfg.heavy_trials  # (trials, 1)
+    if cfg.heavy_speed_m_s > 0:  # static
+        speeds = jnp.where(heavy, cfg.heavy_speed_m_s, speeds)
     target = speeds * jnp.array([1.0, -1.0])  # (trials, 2), signed
     keys = jax.random.split(k_run, (cfg.trials, 2))  # raw or typed keys alike
     rep = lambda a: jnp.broadcast_to(a, (n,) + a.shape).reshape((-1,) + a.shape[2:])  # noqa: E731
@@ -174,7 +190,6 @@ def trial_scenarios(key: jax.Array, genomes: jax.Array, cfg: EvalConfig) -> sim.
     m = flat_genes.shape[0]
     full = lambda v: jnp.full((m,), v, jnp.float32)  # noqa: E731
     load_kg = full(0.0)
-    heavy = jnp.arange(cfg.trials)[:, None] >= cfg.trials - cfg.heavy_trials  # (trials, 1)
     if cfg.max_load_pct > 0:  # static: the paper's unloaded evaluation draws nothing
         frac = jax.random.uniform(k_load, (cfg.trials, 1), maxval=cfg.max_load_pct / 100)
         frac = jnp.where(heavy, cfg.max_load_pct / 100, frac)  # the other trials keep their draws
@@ -230,7 +245,12 @@ def _reduce(res: sim.Result, n: int, cfg: EvalConfig):
     axes = (n, cfg.trials, 2)  # (individual, trial, direction, …)
     res = jax.tree.map(lambda a: a.reshape(axes + a.shape[1:]), res)
     per_dir = fitness_from_result(res, cfg.fitness_units)
-    return combine_directions(per_dir, cfg.direction_score).mean(axis=1), res  # over trials
+    per_trial = combine_directions(per_dir, cfg.direction_score)
+    if cfg.heavy_direction_score not in ("", cfg.direction_score):  # static
+        heavy = jnp.arange(cfg.trials) >= cfg.trials - cfg.heavy_trials
+        per_trial = jnp.where(heavy, combine_directions(per_dir, cfg.heavy_direction_score),
+                              per_trial)  # fmt: skip
+    return per_trial.mean(axis=1), res  # over trials
 
 
 def make_evaluate(cfg: EvalConfig, base_model=None, mesh=None):

@@ -191,6 +191,30 @@ def test_heavy_seconds_lengthen_only_the_heavy_trials():
         fitness.make_evaluate(dataclasses.replace(cfg, heavy_seconds=-1.0))
 
 
+def test_heavy_trials_can_be_scored_forward_at_their_own_speed():
+    cfg = fitness.EvalConfig(trials=3, standing_trials=1, max_load_pct=200.0, heavy_trials=1,
+                             heavy_direction_score="forward", heavy_speed_m_s=0.25)  # fmt: skip
+    v = np.asarray(fitness.trial_scenarios(jax.random.PRNGKey(4), population(), cfg)
+                   .target_velocity_m_s).reshape(3, 3, 2)  # fmt: skip
+    v0 = np.asarray(fitness.trial_scenarios(jax.random.PRNGKey(4), population(), fitness.EvalConfig(
+        trials=3, standing_trials=1)).target_velocity_m_s).reshape(3, 3, 2)  # fmt: skip
+    np.testing.assert_array_equal(v[:, 2], np.broadcast_to([0.25, -0.25], (3, 2)))
+    np.testing.assert_array_equal(v[:, :2], v0[:, :2])
+    # one genome; the heavy trial's backward walk falls at 2 s: scored forward, it does not count
+    walked = np.array([10.0, 10.0, 10.0, 6.0, 10.0, 2.0], np.float32)  # (trial, direction)
+    flat = jax.tree.map(lambda a: jnp.broadcast_to(a, (6,) + a.shape), result())
+    flat = flat.replace(seconds_walked=jnp.asarray(walked))
+    fit, _ = fitness._reduce(flat, 1, cfg)
+    f = lambda t: float(fitness.fitness_from_result(result(seconds_walked=t)))  # noqa: E731
+    assert float(fit[0]) == pytest.approx((f(10.0) + f(6.0) + f(10.0)) / 3, rel=1e-6)
+    worse, _ = fitness._reduce(flat, 1, dataclasses.replace(cfg, heavy_direction_score=""))
+    assert float(worse[0]) == pytest.approx((f(10.0) + f(6.0) + f(2.0)) / 3, rel=1e-6)
+    with pytest.raises(ValueError, match="heavy_direction_score must be one of"):
+        fitness.make_evaluate(dataclasses.replace(cfg, heavy_direction_score="up"))
+    with pytest.raises(ValueError, match="heavy_speed_m_s needs heavy_trials"):
+        fitness.make_evaluate(fitness.EvalConfig(heavy_speed_m_s=0.25))
+
+
 def test_by_duration_sorts_the_walks_and_puts_the_results_back():
     cfg = fitness.EvalConfig(trials=3, episode_seconds=0.2, max_load_pct=50.0, heavy_trials=1,
                              heavy_seconds=0.5)  # fmt: skip

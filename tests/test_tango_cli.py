@@ -355,6 +355,9 @@ def test_biped_bad_init_file_or_speed_range_is_refused(tango, tmp_path, capsys):
     assert tango.main(["--problem", "biped", "--heavy-seconds", "30", "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--heavy-seconds" in err[0], err
+    assert tango.main(["--problem", "biped", "--heavy-speed-m-s", "0.25", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--heavy-speed-m-s" in err[0], err
     assert not out.exists()
     import argparse
 
