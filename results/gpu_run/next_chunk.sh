@@ -9,8 +9,9 @@
 #     --mutation-prob of its genes; G6/G7 resume from populations where every gene moved)
 #   L=520 RUN=g9 bash results/gpu_run/next_chunk.sh     # G9: G8 with --heavy-trials 2 (session 17:
 #     2 of the 10 trials carry exactly 200 %, so that losing the carrier costs fitness)
-#   L=520 RUN=g10 bash results/gpu_run/next_chunk.sh    # G10: G9 with --heavy-seconds 30 (A37 lost
-#     the carrier with 10 s heavy trials: a fall about 7 s in kept 70 % of t)
+#   L=520 RUN=g10 bash results/gpu_run/next_chunk.sh    # G10: G9 with 30 s heavy trials pushed to
+#     0.25 m/s and scored forward (A39's; session 17: A37 lost the carrier with G9's, since the
+#     champion falls backward at 200 % within 2.4 s, so the worse of two gave them no signal)
 # First here: cp -r results/gpu_run/$RUN runs/$RUN if runs/$RUN is missing. Back here:
 #   tar xzf <files_at>/$RUN.tgz -C runs && cp runs/$RUN/{config.json,metrics.jsonl,champion.npz} results/gpu_run/$RUN/
 #   (and the newest checkpoint only into results/gpu_run/$RUN/checkpoints).
@@ -24,7 +25,7 @@ case ${RUN:?set RUN=g4, g6, g7, g8, g9 or g10} in
   g7) X="$H --seed 7 --max-load-pct 180" ;;
   g8) X="$H --seed 8 --max-load-pct 200 --fitness-units unloaded" ;;
   g9) X="$H --seed 9 --max-load-pct 200 --fitness-units unloaded --heavy-trials 2" ;;
-  g10) X="$H --seed 10 --max-load-pct 200 --fitness-units unloaded --heavy-trials 2 --heavy-seconds 30" ;;
+  g10) X="$H --seed 10 --max-load-pct 200 --fitness-units unloaded --heavy-trials 2 --heavy-seconds 30 --heavy-direction-score forward --heavy-speed-m-s 0.25" ;;
   *) echo "next_chunk.sh: RUN must be g4, g6, g7, g8, g9 or g10, got '$RUN'" >&2; exit 2 ;;
 esac
 R=$([ -d runs/$RUN/checkpoints ] && echo --resume)  # a run's first chunk starts it
