@@ -56,11 +56,13 @@ class EvalConfig:
     # the last `heavy_trials` of the `trials` (pushed, after the standing ones) carry exactly
     # max_load_pct instead of a draw: a drawn load is above 150 % in only a quarter of the trials
     # at 200 %, and GA runs so scored lost their 200 % carriers (results/EVOLUTION.md, session
-    # 16); a fixed heaviest trial makes that loss cost fitness in every evaluation. 0: all drawn
+    # 16). Scored by the worse of two it still gives no signal (every genome of A37 fell
+    # backward at 200 %, session 17): see heavy_direction_score. 0: all drawn
     heavy_trials: int = 0
-    # how long each heavy trial lasts, s (0: episode_seconds). A 200 % walk that falls about 7 s
-    # into a 10 s trial keeps 70 % of its t (A37, session 17), so a longer heavy trial makes
-    # the fall cost more. The batch then runs this long; the other walks stop at episode_seconds
+    # how long each heavy trial lasts, s (0: episode_seconds). A37's genomes fell after a median
+    # 1.7 m at 200 % and 0.25 m/s, about 7 s, which keeps 70 % of a 10 s trial's t (session 17),
+    # so a longer heavy trial makes the fall cost more. The batch then runs this long; the
+    # other walks stop at episode_seconds
     heavy_seconds: float = 0.0
     # how the heavy trials' two walks combine ("": as direction_score). The champion of session
     # 13 carries 200 % forward, as Fig. 6 walks, but falls backward within 2.4 s, as every genome
