@@ -172,6 +172,11 @@ def check_direction_score(how: str, name: str = "direction_score") -> None:
         raise ValueError(f"{name} must be one of {', '.join(DIRECTION_SCORES)}, got {how!r}")
 
 
+def heavy_trials_mask(cfg: EvalConfig) -> jax.Array:
+    """(trials,) bool: the heavy trials (`EvalConfig.heavy_trials`, the last ones)."""
+    return jnp.arange(cfg.trials) >= cfg.trials - cfg.heavy_trials
+
+
 def trial_scenarios(key: jax.Array, genomes: jax.Array, cfg: EvalConfig) -> sim.Scenario:
     """Flat (n · trials · 2) scenarios: index ((i · trials) + t) · 2 + direction (0 fwd, 1 bwd)."""
     n = genomes.shape[0]
@@ -181,7 +186,7 @@ def trial_scenarios(key: jax.Array, genomes: jax.Array, cfg: EvalConfig) -> sim.
         k_speed, (cfg.trials, 2), minval=cfg.min_speed_m_s, maxval=cfg.max_speed_m_s
     )
     speeds = jnp.where(jnp.arange(cfg.trials)[:, None] < cfg.standing_trials, 0.0, speeds)
-    heavy = jnp.arange(cfg.trials)[:, None] >= cfg.trials - cfg.heavy_trials  # (trials, 1)
+    heavy = heavy_trials_mask(cfg)[:, None]  # (trials, 1)
     if cfg.heavy_speed_m_s > 0:  # static
         speeds = jnp.where(heavy, cfg.heavy_speed_m_s, speeds)
     target = speeds * jnp.array([1.0, -1.0])  # (trials, 2), signed
@@ -249,9 +254,8 @@ def _reduce(res: sim.Result, n: int, cfg: EvalConfig):
     per_dir = fitness_from_result(res, cfg.fitness_units)
     per_trial = combine_directions(per_dir, cfg.direction_score)
     if cfg.heavy_direction_score not in ("", cfg.direction_score):  # static
-        heavy = jnp.arange(cfg.trials) >= cfg.trials - cfg.heavy_trials
-        per_trial = jnp.where(heavy, combine_directions(per_dir, cfg.heavy_direction_score),
-                              per_trial)  # fmt: skip
+        heavy_score = combine_directions(per_dir, cfg.heavy_direction_score)
+        per_trial = jnp.where(heavy_trials_mask(cfg), heavy_score, per_trial)
     return per_trial.mean(axis=1), res  # over trials
 
 

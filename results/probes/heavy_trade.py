@@ -42,7 +42,7 @@ wall = time.time() - t0
 per_trial = np.asarray(fitness.fitness_from_result(res, cfg.fitness_units)).min(axis=-1)
 load_kg = np.asarray(fitness.trial_scenarios(key, genes, cfg).load_kg).reshape(len(genes), -1, 2)
 if cfg.heavy_trials:
-    heavy = np.arange(cfg.trials) >= cfg.trials - cfg.heavy_trials
+    heavy = np.asarray(fitness.heavy_trials_mask(cfg))
 else:  # no fixed heaviest trials: the trials with the top quarter of the drawn loads
     heavy = load_kg[0, :, 0] >= np.quantile(load_kg[0, :, 0], 0.75)
 walked = np.asarray(res.seconds_walked)  # (genome, trial, direction)
