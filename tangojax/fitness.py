@@ -289,6 +289,11 @@ def make_fitness_fn(cfg: EvalConfig, base_model=None, mesh=None):
 SELECT_STREAM = 0x5E1EC7  # folded into the selection seed: its draws are no training draws
 
 
+def select_key(seed: int = 0) -> jax.Array:
+    """The one fixed key (raw uint32[2]) of `make_select_fn(…, seed)`'s selection trials."""
+    return jax.random.fold_in(jax.random.PRNGKey(seed), SELECT_STREAM)
+
+
 def select_config(cfg: EvalConfig, trials: int) -> EvalConfig:
     """`cfg` with `trials` trials, the unpushed and the heaviest shares of them kept (rounded;
     at least one heaviest trial if `cfg` has any, so that the champion is chosen carrying it)."""
@@ -312,7 +317,7 @@ def make_select_fn(cfg: EvalConfig, trials: int, seed: int = 0, base_model=None,
     scfg = select_config(cfg, trials)
     scfg.validate()
     walks = _walker(cfg, base_model, mesh)  # scfg differs in trial counts only: one rollout
-    fixed = jax.random.fold_in(jax.random.PRNGKey(seed), SELECT_STREAM)  # raw uint32[2]
+    fixed = select_key(seed)
 
     @jax.jit
     def select_fn(key, genomes, candidates):

@@ -35,16 +35,16 @@ start = genome.load(config["run"]["init"])[0]
 champ = genome.load(str(run / evolve.CHAMPION_FILE))[0]
 genes = jnp.asarray(np.concatenate([start[None], champ[None], pop]), jnp.float32)
 cfg = fitness.select_config(fitness.EvalConfig(**config["eval"]), config["run"]["select.trials"])
-key = jax.random.fold_in(jax.random.PRNGKey(config["run"]["select.seed"]), fitness.SELECT_STREAM)
+key = fitness.select_key(config["run"]["select.seed"])  # make_select_fn's key
 t0 = time.time()
 score, res = jax.device_get(fitness.make_evaluate(cfg)(key, genes))
 wall = time.time() - t0
 per_trial = np.asarray(fitness.fitness_from_result(res, cfg.fitness_units)).min(axis=-1)
-load_kg = np.asarray(fitness.trial_scenarios(key, genes, cfg).load_kg).reshape(len(genes), -1, 2)
 if cfg.heavy_trials:
     heavy = np.asarray(fitness.heavy_trials_mask(cfg))
 else:  # no fixed heaviest trials: the trials with the top quarter of the drawn loads
-    heavy = load_kg[0, :, 0] >= np.quantile(load_kg[0, :, 0], 0.75)
+    load_kg = np.asarray(fitness.trial_scenarios(key, genes[:1], cfg).load_kg)[::2]  # (trials,)
+    heavy = load_kg >= np.quantile(load_kg, 0.75)
 walked = np.asarray(res.seconds_walked)  # (genome, trial, direction)
 
 

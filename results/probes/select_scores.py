@@ -26,8 +26,7 @@ if len(sys.argv) > 2:
 
 config = json.load(open(f"{RUN}/config.json"))
 cfg = fitness.select_config(fitness.EvalConfig(**config["eval"]), config["run"]["select.trials"])
-seed = config["run"]["select.seed"]
-key = jax.random.fold_in(jax.random.PRNGKey(seed), fitness.SELECT_STREAM)  # make_select_fn's key
+key = fitness.select_key(config["run"]["select.seed"])  # make_select_fn's key
 genes = jnp.stack([jnp.asarray(genome.load(n)[0], jnp.float32) for n in NAMES])
 score, res = fitness.make_evaluate(cfg)(key, genes)
 shape = (len(NAMES), cfg.trials, 2)
