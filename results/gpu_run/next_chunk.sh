@@ -12,6 +12,9 @@
 #   L=520 RUN=g10 bash results/gpu_run/next_chunk.sh    # G10: G9 with 30 s heavy trials pushed to
 #     0.25 m/s and scored forward (A39's; session 17: A37 lost the carrier with G9's, since the
 #     champion falls backward at 200 % within 2.4 s, so the worse of two gave them no signal)
+#   L=520 RUN=g11 bash results/gpu_run/next_chunk.sh    # G11: G10 with 10 s heavy trials (A40's;
+#     session 18: A39's 30 s trials weigh 3x in equation (2)'s t, and its population then fell in
+#     the first 2-2.4 s at loads between 20 and 190 %; A40's 10 s ones kept 25 of 40 upright)
 # First here: cp -r results/gpu_run/$RUN runs/$RUN if runs/$RUN is missing. Back here:
 #   tar xzf <files_at>/$RUN.tgz -C runs && cp runs/$RUN/{config.json,metrics.jsonl,champion.npz} results/gpu_run/$RUN/
 #   (and the newest checkpoint only into results/gpu_run/$RUN/checkpoints).
@@ -19,14 +22,15 @@ python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upg
 nvidia-smi --query-gpu=name --format=csv,noheader
 A="--islands 2 --pop 50 --standing-trials 3 --max-speed-m-s 0.35 --push-off-deadzone 0.1 --knee-pressure stance --knee-extend-rad-s 1 --max-flight-s 0.05 --chunk 10 --checkpoint-every 10 --no-progress"
 H="--generations 1000 --mutation 0.08 --mutation-prob 0.1 --mutation-decay 100 --select-trials 20 --select-top 4 --init results/probes/climb4.npz --ankle-torque-nm 150"
-case ${RUN:?set RUN=g4, g6, g7, g8, g9 or g10} in
+case ${RUN:?set RUN=g4, g6, g7, g8, g9, g10 or g11} in
   g4) X="--generations ${G4:-800} --seed 3 --init results/champion.npz --mutation 0.16 --mutation-prob 0.1 --mutation-decay 150 --max-load-pct 80" ;;
   g6) X="$H --seed 6 --max-load-pct 200" ;;
   g7) X="$H --seed 7 --max-load-pct 180" ;;
   g8) X="$H --seed 8 --max-load-pct 200 --fitness-units unloaded" ;;
   g9) X="$H --seed 9 --max-load-pct 200 --fitness-units unloaded --heavy-trials 2" ;;
   g10) X="$H --seed 10 --max-load-pct 200 --fitness-units unloaded --heavy-trials 2 --heavy-seconds 30 --heavy-direction-score forward --heavy-speed-m-s 0.25" ;;
-  *) echo "next_chunk.sh: RUN must be g4, g6, g7, g8, g9 or g10, got '$RUN'" >&2; exit 2 ;;
+  g11) X="$H --seed 11 --max-load-pct 200 --fitness-units unloaded --heavy-trials 2 --heavy-direction-score forward --heavy-speed-m-s 0.25" ;;
+  *) echo "next_chunk.sh: RUN must be g4, g6, g7, g8, g9, g10 or g11, got '$RUN'" >&2; exit 2 ;;
 esac
 R=$([ -d runs/$RUN/checkpoints ] && echo --resume)  # a run's first chunk starts it
 experiments/gpu_chunk.sh runs/$RUN "${L:-520}" "$OUT" -- $A $X $R --out runs/$RUN --compile-cache runs/jc_$RUN > $OUT/$RUN.log 2>&1
