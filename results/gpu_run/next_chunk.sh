@@ -14,7 +14,8 @@
 #     champion falls backward at 200 % within 2.4 s, so the worse of two gave them no signal)
 #   L=520 RUN=g11 bash results/gpu_run/next_chunk.sh    # G11: G10 with 10 s heavy trials (A40's;
 #     session 18: A39's 30 s trials weigh 3x in equation (2)'s t, and its population then fell in
-#     the first 2-2.4 s at loads between 20 and 190 %; A40's 10 s ones kept 25 of 40 upright)
+#     the first 2-2.4 s at loads between 20 and 190 %; A40's 10 s ones kept 25 of 40 upright,
+#     but with 3 drawn trials of 8 its best carrier fell at +-0.3 m/s; G11 draws 5 of 10)
 # First here: cp -r results/gpu_run/$RUN runs/$RUN if runs/$RUN is missing. Back here:
 #   tar xzf <files_at>/$RUN.tgz -C runs && cp runs/$RUN/{config.json,metrics.jsonl,champion.npz} results/gpu_run/$RUN/
 #   (and the newest checkpoint only into results/gpu_run/$RUN/checkpoints).
