@@ -25,8 +25,9 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "experiments"))
 
 import load as L  # noqa: E402
+from _run import latest_population  # noqa: E402
 
-from tangojax import checkpoint, evolve, ga, genome, sim  # noqa: E402
+from tangojax import genome, sim  # noqa: E402
 
 p = argparse.ArgumentParser()
 p.add_argument("runs", nargs="+")
@@ -42,12 +43,7 @@ key = jax.random.split(jax.random.PRNGKey(a.seed), 1)[0]
 report = {"command": "python results/probes/pop_load_screen.py " + " ".join(sys.argv[1:]),
           "seed": a.seed, "loads_pct": a.loads, "seconds": seconds, "runs": {}}  # fmt: skip
 for run in map(Path, a.runs):
-    cfg_json = json.loads((run / "config.json").read_text())
-    ga_cfg = ga.GAConfig(**cfg_json["ga"])
-    state = checkpoint.restore_latest(run / evolve.CHECKPOINT_DIR, ga_cfg)
-    gen = int(state.generation)
-    pop = np.asarray(state.genomes).reshape(-1, sim.NUM_GENES)  # (islands · pop, genes)
-    _, meta = genome.load(str(run / evolve.CHAMPION_FILE))
+    gen, pop, ga_cfg, meta = latest_population(run)  # pop: (islands · pop, genes)
     cfg = sim.SimConfig(seconds=seconds, **genome.walk_settings(meta))
     body_kg = np.array([L.C.body_mass_kg(g) for g in pop])
     n, k = len(pop), len(a.loads)

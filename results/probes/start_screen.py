@@ -24,8 +24,9 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "experiments"))
 
 import load as L  # noqa: E402
+from _run import latest_population  # noqa: E402
 
-from tangojax import checkpoint, evolve, ga, genome, sim  # noqa: E402
+from tangojax import genome, sim  # noqa: E402
 
 p = argparse.ArgumentParser()
 p.add_argument("run")
@@ -37,13 +38,9 @@ p.add_argument("--seconds", type=float, default=8.0)
 p.add_argument("--out", default=str(Path(__file__).with_name("start_screen.json")))
 a = p.parse_args()
 run = Path(a.run)
-cfg_json = json.loads((run / "config.json").read_text())
-ga_cfg = ga.GAConfig(**cfg_json["ga"])
-state = checkpoint.restore_latest(run / evolve.CHECKPOINT_DIR, ga_cfg)
-pop = np.asarray(state.genomes).reshape(-1, sim.NUM_GENES)  # (islands · pop, genes)
+gen, pop, _, meta = latest_population(run)  # pop: (islands · pop, genes)
 names = [f"{run} #{i}" for i in range(len(pop))] + list(a.genomes)
 genomes = np.concatenate([pop] + [genome.load(g)[0][None] for g in a.genomes]).astype(np.float32)
-_, meta = genome.load(str(run / evolve.CHAMPION_FILE))
 cfg = sim.SimConfig(seconds=a.seconds, **genome.walk_settings(meta))
 n, k, s = len(genomes), len(a.loads), len(a.seeds)
 body_kg = np.array([L.C.body_mass_kg(g) for g in genomes])
@@ -67,7 +64,7 @@ print(f"{n} genomes × {k} loads × {s} keys × {a.seconds:g} s in {wall:.0f} s"
 for r in sorted(rows, key=lambda r: r["falls"]):
     print(f"  {r['genome']}: {r['falls']}/{k * s} fell; loads {r['fell_at_pct']}")
 report = {"command": "python results/probes/start_screen.py " + " ".join(sys.argv[1:]),
-          "generation": int(state.generation), "seeds": a.seeds, "loads_pct": a.loads,
+          "generation": gen, "seeds": a.seeds, "loads_pct": a.loads,
           "seconds": a.seconds, "velocity_m_s": a.velocity, "wall_s": wall,
           "never_fell": [r["genome"] for r in rows if r["falls"] == 0], "rows": rows}  # fmt: skip
 Path(a.out).write_text(json.dumps(report, indent=1))
