@@ -61,8 +61,9 @@ class EvalConfig:
     heavy_trials: int = 0
     # how long each heavy trial lasts, s (0: episode_seconds). A37's genomes fell after a median
     # 1.7 m at 200 % and 0.25 m/s, about 7 s, which keeps 70 % of a 10 s trial's t (session 17),
-    # so a longer heavy trial makes the fall cost more. The batch then runs this long; the
-    # other walks stop at episode_seconds
+    # so a longer heavy trial makes the fall cost more. But t also weighs it: 30 s heavy trials
+    # among 10 s ones (A39) lost the first steps at 20–190 % (session 18). The batch then runs
+    # this long; the other walks stop at episode_seconds
     heavy_seconds: float = 0.0
     # how the heavy trials' two walks combine ("": as direction_score). The champion of session
     # 13 carries 200 % forward, as Fig. 6 walks, but falls backward within 2.4 s, as every genome
