@@ -35,7 +35,7 @@ DESCRIPTION = (
 
 def constants() -> dict:
     """Every constant the port needs, read from tangojax (call in the parent process only)."""
-    from tangojax import body, controller, ctrnn, sim
+    from tangojax import body, controller, ctrnn, physics, sim
 
     c = controller
     names = ("WIN COM SH WH HV HT KV AV FWD BWD DEC STR WTA_SELF WTA_CROSS WTA_INPUT "
@@ -47,7 +47,7 @@ def constants() -> dict:
         NETWORK_DT=ctrnn.NETWORK_DT,
         PHYSICS_DT_S=ctrnn.PHYSICS_DT_S,
         NOISE_AMPLITUDE=ctrnn.NOISE_AMPLITUDE,
-        SERVO_GAIN_NMS=np.asarray(body.SERVO_GAIN_NMS, np.float64),
+        SERVO_GAIN_NMS=np.asarray(physics.SERVO_GAIN_NMS, np.float64),
         TIMESTEP_S=body.TIMESTEP_S,
         TORSO=body.TORSO,
         GRAVITY_M_S2=sim.GRAVITY_M_S2,

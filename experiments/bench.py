@@ -281,7 +281,7 @@ def make_physics(base, steps: int, unroll: int):
     import jax.numpy as jnp
     from mujoco import mjx
 
-    from tangojax import body
+    from tangojax import body, physics
 
     def one(key):
         m = body.apply(base, body.sample(key))
@@ -289,7 +289,7 @@ def make_physics(base, steps: int, unroll: int):
         zero = jnp.zeros(6, jnp.float32)  # zero cap: the servo gives no torque, no damping
 
         def f(d, _):
-            return body.step(m, d, zero, zero)[0], None
+            return physics.step(m, d, zero, zero)[0], None
 
         d, _ = jax.lax.scan(f, d, None, length=steps, unroll=unroll)
         return d.qpos
@@ -354,7 +354,7 @@ def run_physics(args, base) -> dict:
         rows.append(row)
         del compiled
     return {
-        "what": "vmap over random bodies (body.sample → body.apply) of lax.scan(body.step) with "
+        "what": "vmap over random bodies (body.sample → body.apply) of lax.scan(physics.step) with "
         "zero torque caps (no actuation, no servo damping), from mjx.forward of the rest pose",
         "unroll": args.unroll,
         "rows": rows,
@@ -390,7 +390,7 @@ def run_evaluation(args, base, physics) -> dict:
         del compiled, sc
     return {
         "what": "jit(vmap(sim.rollout)) via sim.make_batched_rollout: body.apply, controller, push "
-        "PI, body.step, step detection and fitness sums, random genomes, ±0.1–0.3 m/s pushes",
+        "PI, physics.step, step detection and fitness sums, random genomes, ±0.1–0.3 m/s pushes",
         "rows": rows,
     }
 
@@ -460,14 +460,14 @@ def controller_agreement(k: dict, n: int = 64, seed: int = 0) -> dict:
     import jax.numpy as jnp
     import numpy as np
 
-    from tangojax import body, controller, ctrnn
+    from tangojax import controller, ctrnn, physics
 
     ks = jax.random.split(jax.random.PRNGKey(seed), 9)
     params = jax.vmap(controller.from_genes)(jax.random.uniform(ks[0], (n, controller.NUM_GENES)))
     y = 2.0 * jax.random.normal(ks[1], (n, 2, controller.N_PER_LEG))
     charge = 2.0 * jax.random.uniform(ks[2], (n, 2))
     keys = jax.random.split(ks[3], n)
-    sensors = body.Sensors(
+    sensors = physics.Sensors(
         pitch_rad=0.3 * jax.random.normal(ks[4], (n,)),
         pitch_rate_rad_s=jax.random.normal(ks[5], (n,)),
         joint_angle_rad=0.5 * jax.random.normal(ks[6], (n, 2, 3)),

@@ -30,7 +30,7 @@ import numpy as np
 from flax import struct
 
 from tangojax import ctrnn, limits
-from tangojax.body import Sensors
+from tangojax.physics import Sensors
 
 # --- Neurons (per leg; the state is (2 legs, N_PER_LEG)) ---------------------------------------
 WIN, COM, SH, WH, HV, HT, KV, AV, FWD, BWD, DEC, STR = range(12)
@@ -54,7 +54,7 @@ LOADED = 0.5  # c above this: the foot is on the ground (recharges its reflex)
 # --- Sensor and output scales -------------------------------------------------------------------
 FORCE_REF_N = 400.0  # foot pressure input = F / FORCE_REF_N (≈ 1 under the nominal body weight)
 # Desired velocity (rad/s) and maximum torque (N·m) per unit activation, joint order hip/knee/ankle.
-# body.step's servo gains (50/50/30 N·m·s/rad) turn ≥ 2–3 rad/s of velocity error into more than
+# physics.step's servo gains (50/50/30 N·m·s/rad) turn ≥ 2–3 rad/s of velocity error into more than
 # 100 N·m, so a loaded joint mostly gives ±cap = T·|activation| and the ankle is a spring of
 # T·g·|w_i| N·m/rad. 5 rad/s at the hip keeps the passive knee from whipping when a leg swings.
 V_SCALE_RAD_S = (5.0, 10.0, 10.0)
@@ -153,7 +153,7 @@ class ControllerState:
 
 @struct.dataclass
 class Commands:
-    """Actuator inputs for body.step / body.actuator_torque, (leg L/R, joint hip/knee/ankle)."""
+    """Inputs of physics.step / physics.actuator_torque, (leg L/R, joint hip/knee/ankle)."""
 
     v_desired_rad_s: jax.Array  # (2, 3)
     max_torque_nm: jax.Array  # (2, 3), ≥ 0

@@ -16,7 +16,7 @@ import jax.numpy as jnp
 from flax import struct
 from mujoco import mjx
 
-from tangojax import body, controller
+from tangojax import body, controller, physics
 
 NUM_GENES = body.NUM_GENES + controller.NUM_GENES  # genome = body genes ++ controller genes
 
@@ -154,7 +154,7 @@ def detect_steps(fs: FootState, foot_force_n, foot_x_m, weight_n, count) -> Foot
 @struct.dataclass
 class _Carry:
     data: mjx.Data
-    sensors: body.Sensors  # read from `data` once per step, reused by the next step's controller
+    sensors: physics.Sensors  # read from `data` once per step, reused by the next step's controller
     ctrl_state: controller.ControllerState
     push_integral: jax.Array  # ∫(v_target − v) dt (m)
     alive: jax.Array
@@ -203,7 +203,7 @@ def rollout(base_model: mjx.Model, sc: Scenario, cfg: SimConfig):
     d0 = mjx.forward(m, mjx.make_data(m))
     zero = jnp.zeros((), jnp.float32)
     feet0 = FootState(jnp.zeros(2, bool), jnp.zeros(2), jnp.zeros(2))
-    carry0 = _Carry(d0, body.read_sensors(m, d0), controller.init_state(k_ctrl), zero,
+    carry0 = _Carry(d0, physics.read_sensors(m, d0), controller.init_state(k_ctrl), zero,
                     jnp.bool_(True), jnp.bool_(False), zero, jnp.zeros(13), feet0,
                     d0.qpos[0], d0.qpos[0], jnp.zeros(2), zero)  # fmt: skip
 
@@ -232,7 +232,7 @@ def rollout(base_model: mjx.Model, sc: Scenario, cfg: SimConfig):
         if cfg.noise:
             ext = (jax.random.uniform(k_ext, (2,)) - 0.5) * 0.5 * (100.0 * sc.external_noise)
             xfrc = xfrc.at[body.TORSO, 0].add(ext[0]).at[body.TORSO, 2].set(ext[1])
-        d_new, tau = body.step(m, d, v_des, t_max, xfrc)
+        d_new, tau = physics.step(m, d, v_des, t_max, xfrc)
 
         finite = jnp.all(jnp.isfinite(d_new.qpos)) & jnp.all(jnp.isfinite(d_new.qvel))
         diverged = c.diverged | ~finite
@@ -243,7 +243,7 @@ def rollout(base_model: mjx.Model, sc: Scenario, cfg: SimConfig):
         alive = c.alive & finite & upright
         count = (c.alive & in_time).astype(jnp.float32)  # this step was walked
         omega = d_new.qvel[3:9]
-        s_new = body.read_sensors(m, d_new)
+        s_new = physics.read_sensors(m, d_new)
         ff = s_new.foot_force_n
         foot_x = d_new.xipos[jnp.array([body.FOOT_L, body.FOOT_R]), 0]
         feet = detect_steps(c.feet, ff, foot_x, weight_n, count)

@@ -8,7 +8,7 @@ import jax  # noqa: E402
 import pytest  # noqa: E402
 from mujoco import mjx  # noqa: E402
 
-from tangojax import body  # noqa: E402
+from tangojax import body, physics  # noqa: E402
 
 
 @pytest.fixture(scope="session")
@@ -19,7 +19,7 @@ def base_model():
 def _roll(m, d, ctrl_seq):
     def f(d, u):
         d = mjx.step(m, d.replace(ctrl=u))
-        return d, (d.qpos, d.qvel, body.foot_forces(m, d))
+        return d, (d.qpos, d.qvel, physics.foot_forces(m, d))
 
     return jax.lax.scan(f, d, ctrl_seq)
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from mujoco import mjx
 
-from tangojax import body, controller
+from tangojax import body, controller, physics
 from tangojax import controller as C
 
 P = controller.from_genes(jnp.asarray(controller.handset()))
@@ -19,7 +19,7 @@ L, R = 0, 1
 
 def sensors(force=(200.0, 200.0), pitch=0.0, rate=0.0, angles=None, vx=0.0):
     z = jnp.zeros((2, 3))
-    return body.Sensors(
+    return physics.Sensors(
         pitch_rad=jnp.float32(pitch),
         pitch_rate_rad_s=jnp.float32(rate),
         joint_angle_rad=z if angles is None else jnp.asarray(angles, jnp.float32),
@@ -343,16 +343,16 @@ def test_commands_are_in_body_joint_order_and_ankle_is_a_spring():
 
 
 def _rollout(m, genes, push_n, n_steps):
-    """n_steps of body.step with the controller; push_n along +x on the torso for t ∈ [1, 2) s."""
+    """n_steps of physics.step with the controller; push_n along +x on the torso, t ∈ [1, 2) s."""
     params = controller.from_genes(genes)
     d0 = mjx.forward(m, mjx.make_data(m))
 
     def f(carry, i):
         d, st = carry
-        st, cmd = controller.step(params, st, body.read_sensors(m, d))
+        st, cmd = controller.step(params, st, physics.read_sensors(m, d))
         t = i * body.TIMESTEP_S
         xf = jnp.zeros((m.nbody, 6)).at[body.TORSO, 0].set(jnp.where((t >= 1) & (t < 2), push_n, 0))
-        d, _ = body.step(m, d, cmd.v_desired_rad_s, cmd.max_torque_nm, xf)
+        d, _ = physics.step(m, d, cmd.v_desired_rad_s, cmd.max_torque_nm, xf)
         return (d, st), (d.qpos, d.qvel, d.xpos[body.TORSO, 2], controller.stance(st))
 
     _, trace = jax.lax.scan(f, (d0, controller.init_state(jax.random.PRNGKey(0))),
