@@ -15,7 +15,8 @@
 #   L=520 RUN=g11 bash results/gpu_run/next_chunk.sh    # G11: G10 with 10 s heavy trials (A40's;
 #     session 18: A39's 30 s trials weigh 3x in equation (2)'s t, and its population then fell in
 #     the first 2-2.4 s at loads between 20 and 190 %; A40's 10 s ones kept 25 of 40 upright,
-#     but with 3 drawn trials of 8 its best carrier fell at +-0.3 m/s; G11 draws 5 of 10)
+#     but with 3 drawn trials of 8 its best carrier fell at +-0.3 m/s; G11 draws 5 of 10;
+#     session 19: G11 starts from the session-19 champion, the blend, not from climb4)
 # First here: cp -r results/gpu_run/$RUN runs/$RUN if runs/$RUN is missing. Back here:
 #   tar xzf <files_at>/$RUN.tgz -C runs && cp runs/$RUN/{config.json,metrics.jsonl,champion.npz} results/gpu_run/$RUN/
 #   (and the newest checkpoint only into results/gpu_run/$RUN/checkpoints).
@@ -30,7 +31,7 @@ case ${RUN:?set RUN=g4, g6, g7, g8, g9, g10 or g11} in
   g8) X="$H --seed 8 --max-load-pct 200 --fitness-units unloaded" ;;
   g9) X="$H --seed 9 --max-load-pct 200 --fitness-units unloaded --heavy-trials 2" ;;
   g10) X="$H --seed 10 --max-load-pct 200 --fitness-units unloaded --heavy-trials 2 --heavy-seconds 30 --heavy-direction-score forward --heavy-speed-m-s 0.25" ;;
-  g11) X="$H --seed 11 --max-load-pct 200 --fitness-units unloaded --heavy-trials 2 --heavy-direction-score forward --heavy-speed-m-s 0.25" ;;
+  g11) X="$H --seed 11 --max-load-pct 200 --fitness-units unloaded --heavy-trials 2 --heavy-direction-score forward --heavy-speed-m-s 0.25 --init results/champion.npz" ;;
   *) echo "next_chunk.sh: RUN must be g4, g6, g7, g8, g9, g10 or g11, got '$RUN'" >&2; exit 2 ;;
 esac
 R=$([ -d runs/$RUN/checkpoints ] && echo --resume)  # a run's first chunk starts it
