@@ -16,7 +16,6 @@ speed and the torque-per-metre ratio of 200 % over 0 %; saves blends that never 
 import argparse
 import json
 import sys
-import time
 from pathlib import Path
 
 import jax
@@ -26,8 +25,9 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "experiments"))
 
 import load as L  # noqa: E402
+from _run import walks  # noqa: E402
 
-from tangojax import body, genome, sim  # noqa: E402
+from tangojax import body, genome  # noqa: E402
 
 p = argparse.ArgumentParser()
 p.add_argument("--base", default="results/champion.npz")
@@ -66,31 +66,21 @@ pop = np.asarray(blends, np.float32)  # (blends, genes)
 n = len(pop)
 
 
-def run(seconds, genes, keys, speeds, loads_kg):
-    cfg = sim.SimConfig(seconds=seconds, **genome.walk_settings(meta))
-    sc = jax.vmap(sim.scenario, in_axes=(0, 0, 0, None, None, 0))(
-        jnp.asarray(genes), keys, jnp.asarray(speeds, jnp.float32), 0.0, 0.0,
-        jnp.asarray(loads_kg, jnp.float32))  # fmt: skip
-    t0 = time.time()
-    res, _ = jax.device_get(jax.block_until_ready(sim.make_batched_rollout(cfg)(sc)))
-    return res, time.time() - t0
-
-
 # speeds: (blend, speed, trial) flattened
 nv, nt = len(a.velocities), a.trials
 keys = jax.random.split(jax.random.PRNGKey(a.seed), nt)
 g_v = np.repeat(pop, nv * nt, axis=0)
 k_v = jnp.tile(keys, (n * nv, 1))
 s_v = np.tile(np.repeat(np.asarray(a.velocities), nt), n)
-rv, wall_v = run(a.seconds, g_v, k_v, s_v, np.zeros(len(g_v)))
+rv, wall_v = walks(a.seconds, meta, g_v, k_v, s_v, np.zeros(len(g_v)))
 fell_v = (np.asarray(rv.fell) | np.asarray(rv.diverged)).reshape(n, nv, nt)
 
 # load course: (blend, load)
 course_m, speed = 60.0, 0.25
 body_kg = np.array([L.C.body_mass_kg(g) for g in pop])
 load_kg = (np.asarray(a.loads)[None, :] / 100.0 * body_kg[:, None]).reshape(-1)
-k_l = jnp.tile(jax.random.split(jax.random.PRNGKey(9), 1)[0][None], (2 * n, 1))
-rl, wall_l = run(course_m / speed, np.repeat(pop, 2, axis=0), k_l, np.full(2 * n, speed), load_kg)
+k_l = jax.random.split(jax.random.PRNGKey(9), 1)[0]  # one key for every course walk
+rl, wall_l = walks(course_m / speed, meta, np.repeat(pop, 2, axis=0), k_l, speed, load_kg)
 dist = np.asarray(rl.distance_m).reshape(n, 2)
 fell_l = np.asarray(rl.fell).reshape(n, 2)
 per_m = np.asarray(rl.torque_integral_nms).reshape(n, 2) / np.maximum(np.abs(dist), 1e-9)

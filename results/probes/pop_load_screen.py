@@ -15,19 +15,17 @@ load.py and velocity.py) and writes pop_load_screen.json beside this file (--out
 import argparse
 import json
 import sys
-import time
 from pathlib import Path
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "experiments"))
 
 import load as L  # noqa: E402
-from _run import latest_population  # noqa: E402
+from _run import latest_population, walks  # noqa: E402
 
-from tangojax import genome, sim  # noqa: E402
+from tangojax import genome  # noqa: E402
 
 p = argparse.ArgumentParser()
 p.add_argument("runs", nargs="+")
@@ -44,16 +42,10 @@ report = {"command": "python results/probes/pop_load_screen.py " + " ".join(sys.
           "seed": a.seed, "loads_pct": a.loads, "seconds": seconds, "runs": {}}  # fmt: skip
 for run in map(Path, a.runs):
     gen, pop, ga_cfg, meta = latest_population(run)  # pop: (islands · pop, genes)
-    cfg = sim.SimConfig(seconds=seconds, **genome.walk_settings(meta))
     body_kg = np.array([L.C.body_mass_kg(g) for g in pop])
     n, k = len(pop), len(a.loads)
     load_kg = (np.asarray(a.loads)[None, :] / 100.0 * body_kg[:, None]).astype(np.float32)
-    sc = jax.vmap(sim.scenario, in_axes=(0, None, None, None, None, 0))(
-        jnp.asarray(np.repeat(pop, k, axis=0)), key, a.velocity, 0.0, 0.0,
-        jnp.asarray(load_kg.reshape(-1)))  # fmt: skip
-    t0 = time.time()
-    res, _ = jax.device_get(jax.block_until_ready(sim.make_batched_rollout(cfg)(sc)))
-    wall = time.time() - t0
+    res, wall = walks(seconds, meta, np.repeat(pop, k, axis=0), key, a.velocity, load_kg.ravel())
     dist = np.asarray(res.distance_m).reshape(n, k)
     fell = np.asarray(res.fell).reshape(n, k)
     tq = np.asarray(res.torque_integral_nms).reshape(n, k)

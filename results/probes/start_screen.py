@@ -14,7 +14,6 @@ loads it fell at; writes start_screen.json beside this file (--out to change).
 import argparse
 import json
 import sys
-import time
 from pathlib import Path
 
 import jax
@@ -24,9 +23,9 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "experiments"))
 
 import load as L  # noqa: E402
-from _run import latest_population  # noqa: E402
+from _run import latest_population, walks  # noqa: E402
 
-from tangojax import genome, sim  # noqa: E402
+from tangojax import genome  # noqa: E402
 
 p = argparse.ArgumentParser()
 p.add_argument("run")
@@ -41,19 +40,13 @@ run = Path(a.run)
 gen, pop, _, meta = latest_population(run)  # pop: (islands · pop, genes)
 names = [f"{run} #{i}" for i in range(len(pop))] + list(a.genomes)
 genomes = np.concatenate([pop] + [genome.load(g)[0][None] for g in a.genomes]).astype(np.float32)
-cfg = sim.SimConfig(seconds=a.seconds, **genome.walk_settings(meta))
 n, k, s = len(genomes), len(a.loads), len(a.seeds)
 body_kg = np.array([L.C.body_mass_kg(g) for g in genomes])
 load_kg = np.asarray(a.loads)[None, :] / 100.0 * body_kg[:, None]  # (genome, load)
 keys = jnp.stack([jax.random.split(jax.random.PRNGKey(sd), 1)[0] for sd in a.seeds])
 g_idx, l_idx, s_idx = (x.reshape(-1) for x in np.meshgrid(np.arange(n), np.arange(k),
                                                           np.arange(s), indexing="ij"))  # fmt: skip
-sc = jax.vmap(sim.scenario, in_axes=(0, 0, None, None, None, 0))(
-    jnp.asarray(genomes[g_idx]), keys[s_idx], a.velocity, 0.0, 0.0,
-    jnp.asarray(load_kg[g_idx, l_idx], jnp.float32))  # fmt: skip
-t0 = time.time()
-res, _ = jax.device_get(jax.block_until_ready(sim.make_batched_rollout(cfg)(sc)))
-wall = time.time() - t0
+res, wall = walks(a.seconds, meta, genomes[g_idx], keys[s_idx], a.velocity, load_kg[g_idx, l_idx])
 fell = np.asarray(res.fell).reshape(n, k, s)
 walked = np.asarray(res.seconds_walked).reshape(n, k, s)
 rows = [{"genome": names[i], "falls": int(fell[i].sum()),
