@@ -1,6 +1,7 @@
 """What the probes share: a run folder's latest population, and one batched call of walks."""
 
 import json
+import sys
 import time
 from pathlib import Path
 
@@ -8,7 +9,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from tangojax import checkpoint, evolve, ga, genome, sim
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "experiments"))
+
+import load as L  # noqa: E402
+
+from tangojax import checkpoint, evolve, ga, genome, sim  # noqa: E402
 
 
 def latest_population(run: Path):
@@ -34,3 +39,15 @@ def walks(seconds: float, meta: dict, genes, keys, speeds_m_s, loads_kg):
     t0 = time.time()
     res, _ = jax.device_get(jax.block_until_ready(sim.make_batched_rollout(cfg)(sc)))
     return res, time.time() - t0
+
+
+def course(res, shape, distance_m: float):
+    """Fig. 6 course figures of `walks` results reshaped to `shape`: (signed distance m, torque
+    per metre N·m·s/m (NaN under load.py's MIN_DISTANCE_M), covered: neither fell nor diverged
+    and within load.py's REACHED_TOLERANCE of `distance_m`)."""
+    dist = np.asarray(res.distance_m).reshape(shape)
+    tq = np.asarray(res.torque_integral_nms).reshape(shape)
+    per_m = np.where(np.abs(dist) > L.MIN_DISTANCE_M, tq / np.maximum(np.abs(dist), 1e-9), np.nan)
+    bad = (np.asarray(res.fell) | np.asarray(res.diverged)).reshape(shape)
+    covered = ~bad & (np.abs(dist - distance_m) <= L.REACHED_TOLERANCE * distance_m)
+    return dist, per_m, covered

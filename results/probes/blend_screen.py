@@ -25,7 +25,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "experiments"))
 
 import load as L  # noqa: E402
-from _run import walks  # noqa: E402
+from _run import course, walks  # noqa: E402
 
 from tangojax import body, genome  # noqa: E402
 
@@ -76,19 +76,16 @@ rv, wall_v = walks(a.seconds, meta, g_v, k_v, s_v, np.zeros(len(g_v)))
 fell_v = (np.asarray(rv.fell) | np.asarray(rv.diverged)).reshape(n, nv, nt)
 
 # load course: (blend, load)
-course_m, speed = 60.0, 0.25
+course_m, speed = 60.0, 0.25  # Fig. 6: 60 m pushed to 0.25 m/s, as load.py walks
 body_kg = np.array([L.C.body_mass_kg(g) for g in pop])
 load_kg = (np.asarray(a.loads)[None, :] / 100.0 * body_kg[:, None]).reshape(-1)
 k_l = jax.random.split(jax.random.PRNGKey(9), 1)[0]  # one key for every course walk
 rl, wall_l = walks(course_m / speed, meta, np.repeat(pop, 2, axis=0), k_l, speed, load_kg)
-dist = np.asarray(rl.distance_m).reshape(n, 2)
-fell_l = np.asarray(rl.fell).reshape(n, 2)
-per_m = np.asarray(rl.torque_integral_nms).reshape(n, 2) / np.maximum(np.abs(dist), 1e-9)
-covered = ~fell_l & (np.abs(dist - course_m) <= L.REACHED_TOLERANCE * course_m)
+_, per_m, covered = course(rl, (n, 2), course_m)
 ratio = per_m[:, 1] / per_m[:, 0]
 
 print(f"{n} blends: speeds {a.velocities} × {nt} × {a.seconds:g} s in {wall_v:.0f} s; "
-      f"loads {a.loads} × 240 s in {wall_l:.0f} s")  # fmt: skip
+      f"loads {a.loads} × {course_m / speed:g} s in {wall_l:.0f} s")  # fmt: skip
 rows = []
 for i, (t, al, ab) in enumerate(labels):
     falls = fell_v[i].sum(axis=1).tolist()
@@ -118,7 +115,7 @@ for i, (t, al, ab) in enumerate(labels):
             pop[i],
             **{k: v for k, v in meta.items() if np.ndim(v) == 0},
             blended_from=f"{a.base} + {al:g}·({t} − {a.base})"
-            + ("" if ab is None else f", body genes {ab:g}·"),
+            + ("" if ab is None else f", the body genes at α = {ab:g}"),
         )
 report = {
     "command": "python results/probes/blend_screen.py " + " ".join(sys.argv[1:]),

@@ -23,7 +23,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "experiments"))
 
 import load as L  # noqa: E402
-from _run import latest_population, walks  # noqa: E402
+from _run import course, latest_population, walks  # noqa: E402
 
 from tangojax import genome  # noqa: E402
 
@@ -46,12 +46,9 @@ for run in map(Path, a.runs):
     n, k = len(pop), len(a.loads)
     load_kg = (np.asarray(a.loads)[None, :] / 100.0 * body_kg[:, None]).astype(np.float32)
     res, wall = walks(seconds, meta, np.repeat(pop, k, axis=0), key, a.velocity, load_kg.ravel())
-    dist = np.asarray(res.distance_m).reshape(n, k)
+    dist, per_m, covered = course(res, (n, k), a.distance)
     fell = np.asarray(res.fell).reshape(n, k)
-    tq = np.asarray(res.torque_integral_nms).reshape(n, k)
-    per_m = np.where(np.abs(dist) > L.MIN_DISTANCE_M, tq / np.maximum(np.abs(dist), 1e-9), np.nan)
     ratio = per_m[:, -1] / per_m[:, 0]
-    covered = ~fell & (np.abs(dist - a.distance) <= L.REACHED_TOLERANCE * a.distance)
     up = covered.all(axis=1)
     order = [int(i) for i in np.argsort(np.where(up, ratio, np.inf)) if up[i]]
     rows = [{"index": i, "island": i // ga_cfg.pop, "member": i % ga_cfg.pop,
