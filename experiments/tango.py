@@ -76,6 +76,8 @@ EVAL_FLAGS = {
     "heavy_seconds": "--heavy-seconds",
     "heavy_direction_score": "--heavy-direction-score",
     "heavy_speed_m_s": "--heavy-speed-m-s",
+    "fast_trials": "--fast-trials",
+    "fast_speed_m_s": "--fast-speed-m-s",
     "fitness_units": "--fitness-units",
 }
 # Evaluation settings added after runs were checkpointed, with the value those runs had: a
@@ -92,6 +94,8 @@ LATER_EVAL_DEFAULTS = {
     "eval.heavy_seconds": 0.0,
     "eval.heavy_direction_score": "",
     "eval.heavy_speed_m_s": 0.0,
+    "eval.fast_trials": 0,
+    "eval.fast_speed_m_s": 0.0,
     "eval.push_off_deadzone": 0.0,
     "eval.ankle_torque_nm": 100.0,
     "eval.hip_torque_nm": 100.0,
@@ -300,6 +304,20 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="biped: with --heavy-trials, their push target in m/s (default 0: drawn as the "
         "other trials'; Fig. 6 pushes to 0.25)",
+    )
+    a(
+        "--fast-trials",
+        type=_nonneg_int,
+        default=None,
+        help="biped: how many of the --trials (pushed, after the --standing-trials) are pushed "
+        "to exactly --fast-speed-m-s and carry no load, so that the fastest walks of Fig. 4 "
+        "count in every evaluation; --select-trials keeps the share, at least 1 (default 0)",
+    )
+    a(
+        "--fast-speed-m-s",
+        type=_float_in(0.0, math.inf),
+        default=None,
+        help="biped: with --fast-trials, their push target in m/s (default 0: --max-speed-m-s)",
     )
     a(
         "--fitness-units",

@@ -71,6 +71,11 @@ class EvalConfig:
     heavy_direction_score: str = ""
     # the heavy trials' push target, m/s (0: drawn as the others'; Fig. 6 pushes to 0.25)
     heavy_speed_m_s: float = 0.0
+    # the `fast_trials` pushed trials right after the standing ones are pushed to exactly
+    # fast_speed_m_s (0: max_speed_m_s) and carry no load: A40's cheap 200 % carriers lost
+    # -0.3 m/s, which the drawn speeds test in few trials (results/EVOLUTION.md, session 19)
+    fast_trials: int = 0
+    fast_speed_m_s: float = 0.0
 
     def wiring(self) -> controller.Wiring:
         # by name, from Wiring's own fields: a new wiring switch cannot be dropped here
@@ -105,6 +110,15 @@ class EvalConfig:
         if not 0 <= self.heavy_trials <= pushed:
             raise ValueError(f"heavy_trials must be in [0, trials - standing_trials = {pushed}], "
                              f"got {self.heavy_trials}")  # fmt: skip
+        free = pushed - self.heavy_trials
+        if not 0 <= self.fast_trials <= free:
+            raise ValueError(f"fast_trials must be in [0, trials - standing_trials - heavy_trials "
+                             f"= {free}], got {self.fast_trials}")  # fmt: skip
+        if not 0 <= self.fast_speed_m_s < float("inf"):
+            raise ValueError(f"fast_speed_m_s must be a finite value ≥ 0, got "
+                             f"{self.fast_speed_m_s}")  # fmt: skip
+        if self.fast_speed_m_s and not self.fast_trials:
+            raise ValueError("fast_speed_m_s needs fast_trials > 0 (the trials it sets)")
         if self.heavy_trials and not self.max_load_pct > 0:
             raise ValueError("heavy_trials needs max_load_pct > 0 (the load they carry)")
         if not 0 <= self.heavy_seconds < float("inf"):
@@ -178,6 +192,12 @@ def heavy_trials_mask(cfg: EvalConfig) -> jax.Array:
     return jnp.arange(cfg.trials) >= cfg.trials - cfg.heavy_trials
 
 
+def fast_trials_mask(cfg: EvalConfig) -> jax.Array:
+    """(trials,) bool: the fast trials (`EvalConfig.fast_trials`, after the standing ones)."""
+    i = jnp.arange(cfg.trials)
+    return (i >= cfg.standing_trials) & (i < cfg.standing_trials + cfg.fast_trials)
+
+
 def trial_scenarios(key: jax.Array, genomes: jax.Array, cfg: EvalConfig) -> sim.Scenario:
     """Flat (n · trials · 2) scenarios: index ((i · trials) + t) · 2 + direction (0 fwd, 1 bwd)."""
     n = genomes.shape[0]
@@ -190,6 +210,9 @@ def trial_scenarios(key: jax.Array, genomes: jax.Array, cfg: EvalConfig) -> sim.
     heavy = heavy_trials_mask(cfg)[:, None]  # (trials, 1)
     if cfg.heavy_speed_m_s > 0:  # static
         speeds = jnp.where(heavy, cfg.heavy_speed_m_s, speeds)
+    fast = fast_trials_mask(cfg)[:, None]  # (trials, 1)
+    if cfg.fast_trials:  # static
+        speeds = jnp.where(fast, cfg.fast_speed_m_s or cfg.max_speed_m_s, speeds)
     target = speeds * jnp.array([1.0, -1.0])  # (trials, 2), signed
     keys = jax.random.split(k_run, (cfg.trials, 2))  # raw or typed keys alike
     rep = lambda a: jnp.broadcast_to(a, (n,) + a.shape).reshape((-1,) + a.shape[2:])  # noqa: E731
@@ -201,6 +224,7 @@ def trial_scenarios(key: jax.Array, genomes: jax.Array, cfg: EvalConfig) -> sim.
     if cfg.max_load_pct > 0:  # static: the paper's unloaded evaluation draws nothing
         frac = jax.random.uniform(k_load, (cfg.trials, 1), maxval=cfg.max_load_pct / 100)
         frac = jnp.where(heavy, cfg.max_load_pct / 100, frac)  # the other trials keep their draws
+        frac = jnp.where(fast, 0.0, frac)  # the velocity test (Fig. 4) walks unloaded
         mass_kg = jax.vmap(sim.body_mass_kg)(genes)
         load_kg = (mass_kg[:, None, None] * jnp.broadcast_to(frac, (cfg.trials, 2))).reshape(-1)
     return sim.Scenario(
@@ -296,14 +320,21 @@ def select_key(seed: int = 0) -> jax.Array:
 
 
 def select_config(cfg: EvalConfig, trials: int) -> EvalConfig:
-    """`cfg` with `trials` trials, the unpushed and the heaviest shares of them kept (rounded;
-    at least one heaviest trial if `cfg` has any, so that the champion is chosen carrying it)."""
+    """`cfg` with `trials` trials, the unpushed, heaviest and fast shares of them kept (rounded;
+    at least one heaviest and one fast trial if `cfg` has any, so that the champion is chosen
+    carrying the load and walking fast)."""
     standing = round(cfg.standing_trials * trials / cfg.trials)
     heavy = round(cfg.heavy_trials * trials / cfg.trials)
     if cfg.heavy_trials:
         heavy = max(1, heavy)
     heavy = min(heavy, trials - standing)
-    return dataclasses.replace(cfg, trials=trials, standing_trials=standing, heavy_trials=heavy)
+    fast = round(cfg.fast_trials * trials / cfg.trials)
+    if cfg.fast_trials:
+        fast = max(1, fast)
+    fast = min(fast, trials - standing - heavy)
+    fast_speed = cfg.fast_speed_m_s if fast else 0.0  # a value without trials is refused
+    return dataclasses.replace(cfg, trials=trials, standing_trials=standing, heavy_trials=heavy,
+                               fast_trials=fast, fast_speed_m_s=fast_speed)  # fmt: skip
 
 
 def make_select_fn(cfg: EvalConfig, trials: int, seed: int = 0, base_model=None, mesh=None):

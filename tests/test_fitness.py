@@ -215,6 +215,33 @@ def test_heavy_trials_can_be_scored_forward_at_their_own_speed():
         fitness.make_evaluate(fitness.EvalConfig(heavy_speed_m_s=0.25))
 
 
+def test_fast_trials_are_pushed_to_their_speed_unloaded_and_kept_by_selection():
+    cfg = fitness.EvalConfig(trials=5, standing_trials=1, fast_trials=2, max_speed_m_s=0.35,
+                             max_load_pct=200.0, heavy_trials=1)  # fmt: skip
+    sc = fitness.trial_scenarios(jax.random.PRNGKey(4), population(), cfg)
+    v = np.asarray(sc.target_velocity_m_s).reshape(3, 5, 2)
+    load = np.asarray(sc.load_kg).reshape(3, 5, 2)
+    np.testing.assert_array_equal(v[:, 0], 0.0)  # standing
+    np.testing.assert_array_equal(v[:, 1:3], np.broadcast_to(np.float32([0.35, -0.35]), (3, 2, 2)))
+    assert np.all(np.abs(v[:, 3]) < 0.35) and np.all(np.abs(v[:, 3]) >= 0.1)  # drawn
+    np.testing.assert_array_equal(load[:, 1:3], 0.0)  # the fast ones walk unloaded
+    mass = np.asarray(jax.vmap(sim.body_mass_kg)(population()))
+    np.testing.assert_allclose(load[:, 4], np.broadcast_to(2.0 * mass[:, None], (3, 2)), rtol=1e-6)
+    assert np.all(load[:, 3] > 0) and np.all(load[:, 0] > 0)  # drawn loads elsewhere
+    own = fitness.trial_scenarios(jax.random.PRNGKey(4), population(),
+                                  dataclasses.replace(cfg, fast_speed_m_s=0.3))  # fmt: skip
+    np.testing.assert_array_equal(
+        np.asarray(own.target_velocity_m_s).reshape(3, 5, 2)[:, 1:3],
+        np.broadcast_to(np.float32([0.3, -0.3]), (3, 2, 2)))  # fmt: skip
+    sel = fitness.select_config(cfg, 2)  # 1 standing (0.4 rounds to 0), 1 heavy, 1 fast at least
+    assert (sel.standing_trials, sel.heavy_trials, sel.fast_trials) == (0, 1, 1)
+    assert fitness.select_config(dataclasses.replace(cfg, fast_trials=0), 10).fast_trials == 0
+    with pytest.raises(ValueError, match="fast_trials must be in"):
+        fitness.make_evaluate(dataclasses.replace(cfg, fast_trials=4))
+    with pytest.raises(ValueError, match="fast_speed_m_s needs fast_trials"):
+        fitness.make_evaluate(fitness.EvalConfig(fast_speed_m_s=0.3))
+
+
 def test_by_duration_sorts_the_walks_and_puts_the_results_back():
     cfg = fitness.EvalConfig(trials=3, episode_seconds=0.2, max_load_pct=50.0, heavy_trials=1,
                              heavy_seconds=0.5)  # fmt: skip

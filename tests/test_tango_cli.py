@@ -358,6 +358,10 @@ def test_biped_bad_init_file_or_speed_range_is_refused(tango, tmp_path, capsys):
     assert tango.main(["--problem", "biped", "--heavy-speed-m-s", "0.25", "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--heavy-speed-m-s" in err[0], err
+    fast = ["--trials", "3", "--standing-trials", "2", "--fast-trials", "2"]
+    assert tango.main(["--problem", "biped", *fast, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--fast-trials" in err[0], err
     assert not out.exists()
     import argparse
 
