@@ -323,15 +323,13 @@ def select_config(cfg: EvalConfig, trials: int) -> EvalConfig:
     """`cfg` with `trials` trials, the unpushed, heaviest and fast shares of them kept (rounded;
     at least one heaviest and one fast trial if `cfg` has any, so that the champion is chosen
     carrying the load and walking fast)."""
-    standing = round(cfg.standing_trials * trials / cfg.trials)
-    heavy = round(cfg.heavy_trials * trials / cfg.trials)
-    if cfg.heavy_trials:
-        heavy = max(1, heavy)
-    heavy = min(heavy, trials - standing)
-    fast = round(cfg.fast_trials * trials / cfg.trials)
-    if cfg.fast_trials:
-        fast = max(1, fast)
-    fast = min(fast, trials - standing - heavy)
+
+    def share(k: int, room: int, at_least: int) -> int:
+        return min(max(round(k * trials / cfg.trials), at_least if k else 0), room)
+
+    standing = share(cfg.standing_trials, trials, 0)
+    heavy = share(cfg.heavy_trials, trials - standing, 1)
+    fast = share(cfg.fast_trials, trials - standing - heavy, 1)
     fast_speed = cfg.fast_speed_m_s if fast else 0.0  # a value without trials is refused
     return dataclasses.replace(cfg, trials=trials, standing_trials=standing, heavy_trials=heavy,
                                fast_trials=fast, fast_speed_m_s=fast_speed)  # fmt: skip
