@@ -104,7 +104,7 @@ for i, (t, al, ab) in enumerate(labels):
     )
     print(
         f"  {t} α={al:.2f}{'' if ab is None else f' body α={ab:.2f}'}: falls {falls} at "
-        f"{a.velocities}, 60 m {covered[i].tolist()}, "
+        f"{a.velocities}, {course_m:g} m {covered[i].tolist()}, "
         f"torque/m {per_m[i, 0]:.1f} → {per_m[i, 1]:.1f}, ratio {ratio[i]:.3f}{'  ✓' if ok else ''}"
     )
     if ok and a.save:
