@@ -76,6 +76,7 @@ EVAL_FLAGS = {
     "heavy_seconds": "--heavy-seconds",
     "heavy_direction_score": "--heavy-direction-score",
     "heavy_speed_m_s": "--heavy-speed-m-s",
+    "heavy_weight": "--heavy-weight",
     "fast_trials": "--fast-trials",
     "fast_speed_m_s": "--fast-speed-m-s",
     "fitness_units": "--fitness-units",
@@ -94,6 +95,7 @@ LATER_EVAL_DEFAULTS = {
     "eval.heavy_seconds": 0.0,
     "eval.heavy_direction_score": "",
     "eval.heavy_speed_m_s": 0.0,
+    "eval.heavy_weight": 1.0,
     "eval.fast_trials": 0,
     "eval.fast_speed_m_s": 0.0,
     "eval.push_off_deadzone": 0.0,
@@ -304,6 +306,14 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="biped: with --heavy-trials, their push target in m/s (default 0: drawn as the "
         "other trials'; Fig. 6 pushes to 0.25)",
+    )
+    a(
+        "--heavy-weight",
+        type=_float_in(0.0, math.inf, lo_open=True),
+        default=None,
+        help="biped: with --heavy-trials, how much each of them weighs in the mean of equation "
+        "(2) over trials, so that the loaded walk's torque counts more than the unloaded "
+        "walks' (default 1: as any trial)",
     )
     a(
         "--fast-trials",

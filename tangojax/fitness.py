@@ -71,6 +71,11 @@ class EvalConfig:
     heavy_direction_score: str = ""
     # the heavy trials' push target, m/s (0: drawn as the others'; Fig. 6 pushes to 0.25)
     heavy_speed_m_s: float = 0.0
+    # how much each heavy trial weighs in the mean over trials (1: as any other). Equation (2)
+    # divides a trial by 1 + p, so a relative torque cut is worth about as much in any trial,
+    # and with 2 heavy trials of 10 the GA lowered the unloaded torque, not the loaded one
+    # (results/EVOLUTION.md, session 20); Fig. 6's ratio needs the loaded one lower
+    heavy_weight: float = 1.0
     # the `fast_trials` pushed trials right after the standing ones are pushed to exactly
     # fast_speed_m_s (0: max_speed_m_s) and carry no load: A40's cheap 200 % carriers lost
     # -0.3 m/s, which the drawn speeds test in few trials (results/EVOLUTION.md, session 19)
@@ -133,6 +138,10 @@ class EvalConfig:
         for name in ("heavy_direction_score", "heavy_speed_m_s"):
             if getattr(self, name) and not self.heavy_trials:
                 raise ValueError(f"{name} needs heavy_trials > 0 (the trials it sets)")
+        if not 0 < self.heavy_weight < float("inf"):
+            raise ValueError(f"heavy_weight must be a finite value > 0, got {self.heavy_weight}")
+        if self.heavy_weight != 1 and not self.heavy_trials:
+            raise ValueError("heavy_weight needs heavy_trials > 0 (the trials it weighs)")
         if self.internal_noise < 0 or self.external_noise < 0:
             raise ValueError("noise levels must be ≥ 0")
         self.wiring().validate()
@@ -281,6 +290,9 @@ def _reduce(res: sim.Result, n: int, cfg: EvalConfig):
     if cfg.heavy_direction_score not in ("", cfg.direction_score):  # static
         heavy_score = combine_directions(per_dir, cfg.heavy_direction_score)
         per_trial = jnp.where(heavy_trials_mask(cfg), heavy_score, per_trial)
+    if cfg.heavy_weight != 1:  # static
+        w = jnp.where(heavy_trials_mask(cfg), cfg.heavy_weight, 1.0)  # (trials,)
+        return (per_trial * w).sum(axis=1) / w.sum(), res  # weighted mean over trials
     return per_trial.mean(axis=1), res  # over trials
 
 

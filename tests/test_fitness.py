@@ -215,6 +215,26 @@ def test_heavy_trials_can_be_scored_forward_at_their_own_speed():
         fitness.make_evaluate(fitness.EvalConfig(heavy_speed_m_s=0.25))
 
 
+def test_heavy_weight_weighs_only_the_heavy_trials_in_the_mean():
+    cfg = fitness.EvalConfig(trials=4, standing_trials=1, max_load_pct=200.0, heavy_trials=2,
+                             heavy_weight=3.0)  # fmt: skip
+    # one genome: trials walk 10, 8, 6 and 4 s (both directions alike)
+    walked = np.repeat(np.float32([10.0, 8.0, 6.0, 4.0]), 2)
+    flat = jax.tree.map(lambda a: jnp.broadcast_to(a, (8,) + a.shape), result())
+    flat = flat.replace(seconds_walked=jnp.asarray(walked))
+    f = lambda t: float(fitness.fitness_from_result(result(seconds_walked=t)))  # noqa: E731
+    fit, _ = fitness._reduce(flat, 1, cfg)
+    want = (f(10.0) + f(8.0) + 3 * f(6.0) + 3 * f(4.0)) / 8
+    assert float(fit[0]) == pytest.approx(want, rel=1e-6)
+    plain, _ = fitness._reduce(flat, 1, dataclasses.replace(cfg, heavy_weight=1.0))
+    assert float(plain[0]) == pytest.approx((f(10.0) + f(8.0) + f(6.0) + f(4.0)) / 4, rel=1e-6)
+    assert fitness.select_config(cfg, 2).heavy_weight == 3.0  # selection weighs them alike
+    with pytest.raises(ValueError, match="heavy_weight must be a finite value > 0"):
+        fitness.make_evaluate(dataclasses.replace(cfg, heavy_weight=0.0))
+    with pytest.raises(ValueError, match="heavy_weight needs heavy_trials"):
+        fitness.make_evaluate(fitness.EvalConfig(heavy_weight=2.0))
+
+
 def test_fast_trials_are_pushed_to_their_speed_unloaded_and_kept_by_selection():
     cfg = fitness.EvalConfig(trials=5, standing_trials=1, fast_trials=2, max_speed_m_s=0.35,
                              max_load_pct=200.0, heavy_trials=1)  # fmt: skip
