@@ -13,6 +13,7 @@ them all as JSON.
 
 import argparse
 import json
+import sys
 import time
 
 import jax
@@ -63,20 +64,27 @@ for i in range(1, len(genes)):
                      d_torque_per_m_load=float(per_m[i, 1] - per_m[0, 1]),
                      d_ratio=float(ratio[i] - ratio[0])))  # fmt: skip
 ok = [r for r in rows if r["up_0"] and r["up_load"]]
-fell = [f"{r['gene']}{'+' if r['sign'] > 0 else '-'}" for r in rows if r not in ok]
+fell = [
+    f"{r['gene']}{'+' if r['sign'] > 0 else '-'}" for r in rows if not (r["up_0"] and r["up_load"])
+]
 print(f"{len(ok)} of {len(rows)} moves up at both loads; fell: {', '.join(fell) or 'none'}")
-print(f"largest |change| of the {a.load:g} % torque per metre (N·m·s/m), ±{a.delta:g} per gene:")
-for r in sorted(ok, key=lambda r: -abs(r["d_torque_per_m_load"]))[: a.top]:
-    print(f"  {r['gene']:>24s} {'+' if r['sign'] > 0 else '-'}: 0 % {r['d_torque_per_m_0']:+7.1f}, "
-          f"{a.load:g} % {r['d_torque_per_m_load']:+7.1f}, ratio {r['d_ratio']:+.4f}")  # fmt: skip
-print("lowest ratio:")
-for r in sorted(ok, key=lambda r: r["d_ratio"])[: a.top]:
-    print(f"  {r['gene']:>24s} {'+' if r['sign'] > 0 else '-'}: 0 % {r['d_torque_per_m_0']:+7.1f}, "
-          f"{a.load:g} % {r['d_torque_per_m_load']:+7.1f}, ratio {r['d_ratio']:+.4f}")  # fmt: skip
+
+
+def show(title, order):
+    print(title)
+    for r in sorted(ok, key=order)[: a.top]:
+        print(f"  {r['gene']:>24s} {'+' if r['sign'] > 0 else '-'}: 0 % "
+              f"{r['d_torque_per_m_0']:+7.1f}, {a.load:g} % {r['d_torque_per_m_load']:+7.1f}, "
+              f"ratio {r['d_ratio']:+.4f}")  # fmt: skip
+
+
+show(f"largest |change| of the {a.load:g} % torque per metre (N·m·s/m), ±{a.delta:g} per gene:",
+     lambda r: -abs(r["d_torque_per_m_load"]))  # fmt: skip
+show("lowest ratio:", lambda r: r["d_ratio"])
 if a.out:
     base = dict(up=up[0].tolist(), torque_per_m=per_m[0].tolist(), ratio=float(ratio[0]))
     with open(a.out, "w") as f:
-        json.dump(dict(command="python " + " ".join(__import__("sys").argv), genome=a.genome,
+        json.dump(dict(command="python " + " ".join(sys.argv), genome=a.genome,
                        delta=a.delta, seconds=a.seconds, load_pct=a.load, seed=a.seed,
                        base=base, moves=rows), f, indent=1)  # fmt: skip
     print(f"wrote {a.out}")
