@@ -14,13 +14,16 @@ them all as JSON.
 import argparse
 import json
 import sys
-import time
+from pathlib import Path
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
-from tangojax import genome, sim
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _run import walks  # noqa: E402
+
+from tangojax import genome, sim  # noqa: E402
 
 p = argparse.ArgumentParser()
 p.add_argument("genome")
@@ -40,20 +43,15 @@ for sign in (1.0, -1.0):
     step = np.eye(n, dtype=np.float32) * sign * a.delta
     moves.append(np.clip(g[None] + step, 0.0, 1.0))
 genes = np.concatenate(moves).astype(np.float32)  # (1 + 2n, genes): the genome, then +, then -
-body_kg = np.array([float(sim.load_kg(x, 100.0)) for x in genes])  # its own mass, kg
+body_kg = np.asarray(jax.vmap(sim.body_mass_kg)(genes))  # its own mass, kg
 loads = np.stack([np.zeros_like(body_kg), a.load / 100.0 * body_kg], 1).reshape(-1)
-cfg = sim.SimConfig(seconds=a.seconds, **genome.walk_settings(meta))
 key = jax.random.split(jax.random.PRNGKey(a.seed), 1)[0]
-sc = jax.vmap(sim.scenario, in_axes=(0, None, None, None, None, 0))(
-    jnp.asarray(np.repeat(genes, 2, axis=0)), key, 0.25, 0.0, 0.0, jnp.asarray(loads, jnp.float32)
-)
-t0 = time.time()
-res, _ = jax.device_get(jax.block_until_ready(sim.make_batched_rollout(cfg)(sc)))
+res, wall = walks(a.seconds, meta, np.repeat(genes, 2, axis=0), key, 0.25, loads)
 up = ~np.asarray(res.fell).reshape(-1, 2)
 dist = np.abs(np.asarray(res.distance_m)).reshape(-1, 2)
 per_m = np.asarray(res.torque_integral_nms).reshape(-1, 2) / np.maximum(dist, 1e-3)
 ratio = per_m[:, 1] / per_m[:, 0]
-print(f"{len(sc.key)} walks × {a.seconds:g} s in {time.time() - t0:.0f} s (key seed {a.seed})")
+print(f"{2 * len(genes)} walks × {a.seconds:g} s in {wall:.0f} s (key seed {a.seed})")
 print(f"the genome: up {up[0].tolist()}, torque/m {per_m[0, 0]:.1f} → {per_m[0, 1]:.1f}, "
       f"ratio {ratio[0]:.3f}")  # fmt: skip
 rows = []
