@@ -79,6 +79,7 @@ EVAL_FLAGS = {
     "heavy_weight": "--heavy-weight",
     "fast_trials": "--fast-trials",
     "fast_speed_m_s": "--fast-speed-m-s",
+    "fast_min_speed_m_s": "--fast-min-speed-m-s",
     "fitness_units": "--fitness-units",
 }
 # Evaluation settings added after runs were checkpointed, with the value those runs had: a
@@ -98,6 +99,7 @@ LATER_EVAL_DEFAULTS = {
     "eval.heavy_weight": 1.0,
     "eval.fast_trials": 0,
     "eval.fast_speed_m_s": 0.0,
+    "eval.fast_min_speed_m_s": 0.0,
     "eval.push_off_deadzone": 0.0,
     "eval.ankle_torque_nm": 100.0,
     "eval.hip_torque_nm": 100.0,
@@ -328,6 +330,14 @@ def build_parser() -> argparse.ArgumentParser:
         type=_float_in(0.0, math.inf),
         default=None,
         help="biped: with --fast-trials, their push target in m/s (default 0: --max-speed-m-s)",
+    )
+    a(
+        "--fast-min-speed-m-s",
+        type=_float_in(0.0, math.inf),
+        default=None,
+        help="biped: with --fast-trials > 1, spread their push targets evenly from this up to "
+        "--fast-speed-m-s, m/s, so that the walks just below the fastest are tested too "
+        "(default 0: all at --fast-speed-m-s)",
     )
     a(
         "--fitness-units",

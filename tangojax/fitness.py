@@ -81,6 +81,10 @@ class EvalConfig:
     # -0.3 m/s, which the drawn speeds test in few trials (results/EVOLUTION.md, session 19)
     fast_trials: int = 0
     fast_speed_m_s: float = 0.0
+    # > 0: the fast trials' targets are spread evenly from this to fast_speed_m_s, m/s (one fast
+    # trial: fast_speed_m_s). A44's cheapest 200 % carriers walked +-0.3 m/s, the fast trials'
+    # speed, but fell at -0.25 (results/EVOLUTION.md, session 21). 0: all at fast_speed_m_s
+    fast_min_speed_m_s: float = 0.0
 
     def wiring(self) -> controller.Wiring:
         # by name, from Wiring's own fields: a new wiring switch cannot be dropped here
@@ -124,6 +128,12 @@ class EvalConfig:
                              f"{self.fast_speed_m_s}")  # fmt: skip
         if self.fast_speed_m_s and not self.fast_trials:
             raise ValueError("fast_speed_m_s needs fast_trials > 0 (the trials it sets)")
+        top = self.fast_speed_m_s or self.max_speed_m_s
+        if not 0 <= self.fast_min_speed_m_s <= top:
+            raise ValueError(f"fast_min_speed_m_s must be in [0, the fast trials' speed = "
+                             f"{top}], got {self.fast_min_speed_m_s}")  # fmt: skip
+        if self.fast_min_speed_m_s and not self.fast_trials:
+            raise ValueError("fast_min_speed_m_s needs fast_trials > 0 (the trials it sets)")
         if self.heavy_trials and not self.max_load_pct > 0:
             raise ValueError("heavy_trials needs max_load_pct > 0 (the load they carry)")
         if not 0 <= self.heavy_seconds < float("inf"):
@@ -207,6 +217,18 @@ def fast_trials_mask(cfg: EvalConfig) -> jax.Array:
     return (i >= cfg.standing_trials) & (i < cfg.standing_trials + cfg.fast_trials)
 
 
+def fast_speeds_m_s(cfg: EvalConfig) -> jax.Array:
+    """(trials,) push target of each fast trial, m/s (0 elsewhere): `fast_speed_m_s` (or
+    `max_speed_m_s`), or evenly from `fast_min_speed_m_s` up to it."""
+    top = cfg.fast_speed_m_s or cfg.max_speed_m_s
+    j = jnp.arange(cfg.trials) - cfg.standing_trials  # the j-th fast trial
+    if cfg.fast_min_speed_m_s and cfg.fast_trials > 1:  # static
+        v = cfg.fast_min_speed_m_s + (top - cfg.fast_min_speed_m_s) * j / (cfg.fast_trials - 1)
+    else:
+        v = jnp.full((cfg.trials,), top)
+    return jnp.where(fast_trials_mask(cfg), v, 0.0).astype(jnp.float32)
+
+
 def trial_scenarios(key: jax.Array, genomes: jax.Array, cfg: EvalConfig) -> sim.Scenario:
     """Flat (n · trials · 2) scenarios: index ((i · trials) + t) · 2 + direction (0 fwd, 1 bwd)."""
     n = genomes.shape[0]
@@ -221,7 +243,7 @@ def trial_scenarios(key: jax.Array, genomes: jax.Array, cfg: EvalConfig) -> sim.
         speeds = jnp.where(heavy, cfg.heavy_speed_m_s, speeds)
     fast = fast_trials_mask(cfg)[:, None]  # (trials, 1)
     if cfg.fast_trials:  # static
-        speeds = jnp.where(fast, cfg.fast_speed_m_s or cfg.max_speed_m_s, speeds)
+        speeds = jnp.where(fast, fast_speeds_m_s(cfg)[:, None], speeds)
     target = speeds * jnp.array([1.0, -1.0])  # (trials, 2), signed
     keys = jax.random.split(k_run, (cfg.trials, 2))  # raw or typed keys alike
     rep = lambda a: jnp.broadcast_to(a, (n,) + a.shape).reshape((-1,) + a.shape[2:])  # noqa: E731
@@ -343,8 +365,10 @@ def select_config(cfg: EvalConfig, trials: int) -> EvalConfig:
     heavy = share(cfg.heavy_trials, trials - standing, 1)
     fast = share(cfg.fast_trials, trials - standing - heavy, 1)
     fast_speed = cfg.fast_speed_m_s if fast else 0.0  # a value without trials is refused
+    fast_min = cfg.fast_min_speed_m_s if fast else 0.0
     return dataclasses.replace(cfg, trials=trials, standing_trials=standing, heavy_trials=heavy,
-                               fast_trials=fast, fast_speed_m_s=fast_speed)  # fmt: skip
+                               fast_trials=fast, fast_speed_m_s=fast_speed,
+                               fast_min_speed_m_s=fast_min)  # fmt: skip
 
 
 def make_select_fn(cfg: EvalConfig, trials: int, seed: int = 0, base_model=None, mesh=None):

@@ -262,6 +262,35 @@ def test_fast_trials_are_pushed_to_their_speed_unloaded_and_kept_by_selection():
         fitness.make_evaluate(fitness.EvalConfig(fast_speed_m_s=0.3))
 
 
+def test_fast_trials_spread_from_the_min_speed_to_the_fast_speed():
+    cfg = fitness.EvalConfig(trials=6, standing_trials=1, fast_trials=3, fast_speed_m_s=0.3,
+                             fast_min_speed_m_s=0.2, max_speed_m_s=0.35)  # fmt: skip
+    sc = fitness.trial_scenarios(jax.random.PRNGKey(4), population(), cfg)
+    v = np.asarray(sc.target_velocity_m_s).reshape(3, 6, 2)
+    want = np.float32([[0.2, -0.2], [0.25, -0.25], [0.3, -0.3]])
+    np.testing.assert_allclose(v[:, 1:4], np.broadcast_to(want, (3, 3, 2)), rtol=1e-6)
+    assert np.all(np.abs(v[:, 4:]) < 0.35) and np.all(np.abs(v[:, 4:]) >= 0.1)  # drawn
+    np.testing.assert_array_equal(v[:, 0], 0.0)
+    # the drawn and standing trials are those of the same config without the spread
+    flat = np.asarray(
+        fitness.trial_scenarios(
+            jax.random.PRNGKey(4), population(), dataclasses.replace(cfg, fast_min_speed_m_s=0.0)
+        ).target_velocity_m_s
+    )
+    flat = flat.reshape(3, 6, 2)
+    np.testing.assert_array_equal(flat[:, 1:4], np.broadcast_to(np.float32([0.3, -0.3]), (3, 3, 2)))
+    np.testing.assert_array_equal(flat[:, [0, 4, 5]], v[:, [0, 4, 5]])
+    # selection keeps the spread; one fast trial walks at the fast speed
+    assert fitness.select_config(cfg, 12).fast_min_speed_m_s == 0.2
+    one = fitness.select_config(cfg, 2)
+    assert one.fast_trials == 1
+    np.testing.assert_allclose(np.asarray(fitness.fast_speeds_m_s(one))[one.standing_trials], 0.3)
+    with pytest.raises(ValueError, match="fast_min_speed_m_s must be in"):
+        fitness.make_evaluate(dataclasses.replace(cfg, fast_min_speed_m_s=0.31))
+    with pytest.raises(ValueError, match="fast_min_speed_m_s needs fast_trials"):
+        fitness.make_evaluate(fitness.EvalConfig(fast_min_speed_m_s=0.1))
+
+
 def test_by_duration_sorts_the_walks_and_puts_the_results_back():
     cfg = fitness.EvalConfig(trials=3, episode_seconds=0.2, max_load_pct=50.0, heavy_trials=1,
                              heavy_seconds=0.5)  # fmt: skip

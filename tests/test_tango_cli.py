@@ -365,6 +365,10 @@ def test_biped_bad_init_file_or_speed_range_is_refused(tango, tmp_path, capsys):
     assert tango.main(["--problem", "biped", *fast, "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--fast-trials" in err[0], err
+    slow = ["--fast-trials", "2", "--fast-speed-m-s", "0.3", "--fast-min-speed-m-s", "0.4"]
+    assert tango.main(["--problem", "biped", *slow, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--fast-min-speed-m-s" in err[0], err
     assert not out.exists()
     import argparse
 
