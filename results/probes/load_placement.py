@@ -31,18 +31,18 @@ _POINT = body._segment_props
 
 
 def _torso(p):
-    scale = (p.waist_mass_kg * (1 + body.TORSO_MASS_RATIO) + p.torso_load_kg) / (
-        p.waist_mass_kg * (1 + body.TORSO_MASS_RATIO)
-    )
-    return _POINT(p.replace(waist_mass_kg=p.waist_mass_kg * scale, torso_load_kg=0.0 * scale))
+    unloaded_kg = p.waist_mass_kg + p.torso_mass_kg
+    scale = (unloaded_kg + p.torso_load_kg) / unloaded_kg  # the torso rod follows the waist
+    return _POINT(p.replace(waist_mass_kg=p.waist_mass_kg * scale,
+                            torso_load_kg=p.torso_load_kg * 0.0))  # fmt: skip
 
 
 def _rod(p):
     torso, *legs = _POINT(p)
     m, pos, (i_perp, _, i_axial) = torso
-    T = 2.0 * p.leg_length_m + p.leg_length_m / 6.0
     ml = p.torso_load_kg
-    spread = ml * T**2 / 12.0  # a point has no inertia of its own about its centre; a rod does
+    # a point has no inertia of its own about its centre; a rod does
+    spread = ml * p.torso_length_m**2 / 12.0
     axial = 0.5 * ml * body.TORSO_RADIUS_M**2
     return ((m, pos, (i_perp + spread, i_perp + spread, i_axial + axial)), *legs)
 
