@@ -91,6 +91,10 @@ class EvalConfig:
         names = (f.name for f in dataclasses.fields(controller.Wiring))
         return controller.Wiring(**{k: getattr(self, k) for k in names})
 
+    def fast_top_speed_m_s(self) -> float:
+        """The fast trials' (top) push target, m/s: fast_speed_m_s, else max_speed_m_s."""
+        return self.fast_speed_m_s or self.max_speed_m_s
+
     def longest_seconds(self) -> float:
         """The longest walk of an evaluation, s: the heavy trials' if they last longer."""
         return max(self.episode_seconds, self.heavy_seconds if self.heavy_trials else 0.0)
@@ -128,7 +132,7 @@ class EvalConfig:
                              f"{self.fast_speed_m_s}")  # fmt: skip
         if self.fast_speed_m_s and not self.fast_trials:
             raise ValueError("fast_speed_m_s needs fast_trials > 0 (the trials it sets)")
-        top = self.fast_speed_m_s or self.max_speed_m_s
+        top = self.fast_top_speed_m_s()
         if not 0 <= self.fast_min_speed_m_s <= top:
             raise ValueError(f"fast_min_speed_m_s must be in [0, the fast trials' speed = "
                              f"{top}], got {self.fast_min_speed_m_s}")  # fmt: skip
@@ -220,12 +224,10 @@ def fast_trials_mask(cfg: EvalConfig) -> jax.Array:
 def fast_speeds_m_s(cfg: EvalConfig) -> jax.Array:
     """(trials,) push target of each fast trial, m/s (0 elsewhere): `fast_speed_m_s` (or
     `max_speed_m_s`), or evenly from `fast_min_speed_m_s` up to it."""
-    top = cfg.fast_speed_m_s or cfg.max_speed_m_s
+    top = cfg.fast_top_speed_m_s()
+    lo = (cfg.fast_min_speed_m_s or top) if cfg.fast_trials > 1 else top
     j = jnp.arange(cfg.trials) - cfg.standing_trials  # the j-th fast trial
-    if cfg.fast_min_speed_m_s and cfg.fast_trials > 1:  # static
-        v = cfg.fast_min_speed_m_s + (top - cfg.fast_min_speed_m_s) * j / (cfg.fast_trials - 1)
-    else:
-        v = jnp.full((cfg.trials,), top)
+    v = lo + (top - lo) * j / max(cfg.fast_trials - 1, 1)  # lo == top: exactly top
     return jnp.where(fast_trials_mask(cfg), v, 0.0).astype(jnp.float32)
 
 

@@ -21,7 +21,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _run import walks  # noqa: E402
+from _run import course, walks  # noqa: E402
 
 from tangojax import genome, sim  # noqa: E402
 
@@ -48,8 +48,7 @@ loads = np.stack([np.zeros_like(body_kg), a.load / 100.0 * body_kg], 1).reshape(
 key = jax.random.split(jax.random.PRNGKey(a.seed), 1)[0]
 res, wall = walks(a.seconds, meta, np.repeat(genes, 2, axis=0), key, 0.25, loads)
 up = ~np.asarray(res.fell).reshape(-1, 2)
-dist = np.abs(np.asarray(res.distance_m)).reshape(-1, 2)
-per_m = np.asarray(res.torque_integral_nms).reshape(-1, 2) / np.maximum(dist, 1e-3)
+_, per_m, _ = course(res, (-1, 2), 0.25 * a.seconds)  # torque per metre; NaN under 0.5 m walked
 ratio = per_m[:, 1] / per_m[:, 0]
 print(f"{2 * len(genes)} walks × {a.seconds:g} s in {wall:.0f} s (key seed {a.seed})")
 print(f"the genome: up {up[0].tolist()}, torque/m {per_m[0, 0]:.1f} → {per_m[0, 1]:.1f}, "
