@@ -217,6 +217,7 @@ def walk_summary(r, i: int) -> dict:
         "steps_backward": int(r.steps_backward[i]),
         "torque_integral_nms": float(r.torque_integral_nms[i]),
         "torque_by_joint_nms": [float(x) for x in r.torque_by_joint_nms[i]],  # hip knee ankle L, R
+        "torque_cap_integral_nms": float(r.torque_cap_integral_nms[i]),  # ∫Σ motor cap dt
         "mechanical_work_j": float(r.mechanical_work_j[i]),
         "mean_push_force_n": float(r.mean_push_force_n[i]),
     }

@@ -160,6 +160,7 @@ def walk_row(res, i: int, distance_m: float) -> dict:
         "normalised_per_m": not reached,
         "torque_over_distance_nms": over(w["torque_integral_nms"]),
         "torque_by_joint_over_distance_nms": None if joints["hip"] is None else joints,
+        "torque_cap_over_distance_nms": over(w["torque_cap_integral_nms"]),
         "work_over_distance_j": over(w["mechanical_work_j"]),
     }
 
@@ -179,6 +180,8 @@ def load_level(res, idx, pct: float, load_kg: float, torso_kg: float, distance_m
         "load_pct": pct, "load_kg": load_kg, "torso_mass_kg": torso_kg,
         "torque_over_distance_nms": mean_or_none([r["torque_over_distance_nms"] for r in rows]),
         "torque_by_joint_over_distance_nms": joint_means(rows),
+        "torque_cap_over_distance_nms": mean_or_none([r["torque_cap_over_distance_nms"]
+                                                      for r in rows]),
         "work_over_distance_j": mean_or_none([r["work_over_distance_j"] for r in rows]),
         "mean_distance_m": mean("distance_m"),
         "mean_seconds_walked": mean("seconds_walked"),
@@ -312,6 +315,10 @@ def main(argv=None):
             "work_ratio_max_vs_0": ratio(last["work_over_distance_j"],
                                          first["work_over_distance_j"]),
             "torque_by_joint_ratio_max_vs_0": joint_ratios(first, last),
+            # the same walks priced by the torque the network made available (Fig. 2's maximum
+            # torque input; §5.3 does not say which of the two its "torque" is)
+            "torque_cap_ratio_max_vs_0": ratio(last["torque_cap_over_distance_nms"],
+                                               first["torque_cap_over_distance_nms"]),
             "any_normalised": any(r["any_normalised"] for r in loads),
             "all_covered_distance": all(x["covered_distance"] for r in loads for x in r["walks"]),
         },
@@ -344,6 +351,12 @@ def main(argv=None):
         print("  by joint (both legs), 0 % → " + f"{last['load_pct']:g} %: " + "; ".join(
             f"{j} {a[j]:.0f} → {b[j]:.0f} ({fmt(sm['torque_by_joint_ratio_max_vs_0'][j])}×)"
             for j in JOINTS))  # fmt: skip
+    print(
+        f"  torque cap (the motors' maximum torque, Fig. 2) "
+        f"{fmt(first['torque_cap_over_distance_nms'])} → "
+        f"{fmt(last['torque_cap_over_distance_nms'])} N·m·s: ratio "
+        f"{fmt(sm['torque_cap_ratio_max_vs_0'])}"
+    )
     print("wrote " + ", ".join(str(p) for p in paths))
     return 0
 

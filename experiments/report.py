@@ -118,7 +118,9 @@ def load_rows(d: dict) -> list[tuple]:
         (f"§5.3 total torque, {last['load_pct']:g} % load", "292 kg·m (200 %)",
          torque_cell(d, last)),
         (f"§5.3 torque ratio {last['load_pct']:g} % vs 0 %", "1.51 (+51 %)",
-         f"{num(s['torque_ratio_max_vs_0'])} (work: {num(s['work_ratio_max_vs_0'])})"
+         f"{num(s['torque_ratio_max_vs_0'])} (work: {num(s['work_ratio_max_vs_0'])}"
+         + ("" if s.get("torque_cap_ratio_max_vs_0") is None
+            else f"; motors' cap: {num(s['torque_cap_ratio_max_vs_0'])}") + ")"
          + fell_note(d, (first, last))),
         *joint_rows(s, first, last),
     ]  # fmt: skip
@@ -164,7 +166,10 @@ def report(folder: Path, data: dict) -> str:
     lines += [
         "",
         'The paper\'s torque unit ("kg-m") is not defined; compare ratios, not '
-        "absolute values. Ours: ∫Σ|τ|dt over the six joints (N·m·s).",
+        "absolute values. Ours: ∫Σ|τ|dt over the six joints (N·m·s). Nor does it say whether "
+        "its torque is what the motors applied or the maximum torque the network gave them "
+        "(Fig. 2's second actuator input, an ODE motor's force cap); the motors' cap is "
+        "∫Σ cap dt over the same walks.",
         "",
         "## Figures",
         "",

@@ -102,6 +102,9 @@ class Result:
     mean_push_force_n: jax.Array  # f: mean |push force|
     torque_integral_nms: jax.Array  # ∫ Σ|τ| dt
     torque_by_joint_nms: jax.Array  # (6,) ∫ |τ| dt of hip, knee, ankle left, then right
+    # ∫ Σ cap dt: the maximum torque the network made available to its six motors (Fig. 2's
+    # second actuator input, ODE's fmax), whether or not the servo used it (|τ| ≤ cap)
+    torque_cap_integral_nms: jax.Array
     mechanical_work_j: jax.Array  # ∫ Σ|τ·ω| dt
     steps_forward: jax.Array  # touchdowns of the leading foot ahead of the other
     steps_backward: jax.Array  # touchdowns behind the other
@@ -124,6 +127,7 @@ class Trace:
     torso_vel_m_s: jax.Array  # (T,)
     push_force_n: jax.Array  # (T,)
     torque_nm: jax.Array  # (T, 6)
+    torque_cap_nm: jax.Array  # (T, 6) the motors' maximum torque (|torque_nm| ≤ it)
     alive: jax.Array  # (T,) bool
     neurons: jax.Array  # (T, 2, N_PER_LEG) controller states y (leg L/R, controller.WIN … STR)
 
@@ -160,8 +164,8 @@ class _Carry:
     alive: jax.Array
     diverged: jax.Array
     t_walked: jax.Array
-    sums: jax.Array  # (13,) Σ torque, Σ|acc z|, Σ|pitch|, Σ|F|, Σ|τ·ω|, count, Σ both feet up,
-    # then Σ|τ| of each of the six joints
+    sums: jax.Array  # (14,) Σ torque, Σ|acc z|, Σ|pitch|, Σ|F|, Σ|τ·ω|, count, Σ both feet up,
+    # then Σ|τ| of each of the six joints, then Σ of the six torque caps
     feet: FootState
     x_start: jax.Array  # hip x at t = 0 (m)
     x_last: jax.Array  # hip x at the last walked step (m)
@@ -204,7 +208,7 @@ def rollout(base_model: mjx.Model, sc: Scenario, cfg: SimConfig):
     zero = jnp.zeros((), jnp.float32)
     feet0 = FootState(jnp.zeros(2, bool), jnp.zeros(2), jnp.zeros(2))
     carry0 = _Carry(d0, physics.read_sensors(m, d0), controller.init_state(k_ctrl), zero,
-                    jnp.bool_(True), jnp.bool_(False), zero, jnp.zeros(13), feet0,
+                    jnp.bool_(True), jnp.bool_(False), zero, jnp.zeros(14), feet0,
                     d0.qpos[0], d0.qpos[0], jnp.zeros(2), zero)  # fmt: skip
 
     def step(c: _Carry, i):
@@ -254,7 +258,7 @@ def rollout(base_model: mjx.Model, sc: Scenario, cfg: SimConfig):
         row = jnp.concatenate([jnp.stack([
             jnp.abs(tau).sum(), jnp.abs(d_new.qacc[1]), jnp.abs(d_new.qpos[2]), jnp.abs(push),
             jnp.abs(tau * omega).sum(), 1.0, jnp.all(feet.in_air).astype(jnp.float32)]),
-            jnp.abs(tau)])  # fmt: skip
+            jnp.abs(tau), t_max.sum(keepdims=True)])  # fmt: skip
         row = jnp.where(jnp.isfinite(row), row, 0.0)
         sums = c.sums + count * row
 
@@ -265,7 +269,8 @@ def rollout(base_model: mjx.Model, sc: Scenario, cfg: SimConfig):
                      flight_run)  # fmt: skip
         rec = Trace(time_s=(i + 1) * dt, qpos=d_new.qpos, foot_force_n=ff,
                     torso_vel_m_s=d_new.qvel[0], push_force_n=push,
-                    torque_nm=tau, alive=alive, neurons=ctrl_state.y)  # fmt: skip
+                    torque_nm=tau, torque_cap_nm=t_max, alive=alive,
+                    neurons=ctrl_state.y)  # fmt: skip
         return new, rec
 
     steps_idx = jnp.arange(cfg.n_steps)
@@ -307,6 +312,7 @@ def rollout(base_model: mjx.Model, sc: Scenario, cfg: SimConfig):
         # keeps its float32 rounding, so earlier runs resume bit for bit
         torque_integral_nms=c.sums[0] * dt,
         torque_by_joint_nms=c.sums[7:13] * dt,
+        torque_cap_integral_nms=c.sums[13] * dt,
         mechanical_work_j=c.sums[4] * dt,
         steps_forward=c.feet.steps[0],
         steps_backward=c.feet.steps[1],

@@ -159,6 +159,9 @@ def test_load(out):
     s = d["summary"]
     a, b = d["loads"][0]["torque_over_distance_nms"], d["loads"][-1]["torque_over_distance_nms"]
     assert s["torque_ratio_max_vs_0"] == (None if a is None or b is None else pytest.approx(b / a))
+    a, b = (d["loads"][k]["torque_cap_over_distance_nms"] for k in (0, -1))
+    assert s["torque_cap_ratio_max_vs_0"] == (None if a is None or b is None
+                                              else pytest.approx(b / a))  # fmt: skip
     assert (out / "load.png").stat().st_size > 10_000
 
 
@@ -177,7 +180,8 @@ def test_load_splits_each_walk_by_joint_with_its_total():
     (× 1 / 0.8 m), one falls at 0.2 m (null)."""
     by_joint = np.array([[1, 10, 5, 2, 12, 6]] * 3, float)  # hip knee ankle left, then right
     r = fake_results(distance_m=[1.0, 0.8, 0.2], fell=[0, 1, 1], torque_integral_nms=[36] * 3,
-                     torque_by_joint_nms=by_joint, mechanical_work_j=[8] * 3)  # fmt: skip
+                     torque_by_joint_nms=by_joint, mechanical_work_j=[8] * 3,
+                     torque_cap_integral_nms=[50] * 3)  # fmt: skip
     rows = [load.walk_row(r, i, 1.0) for i in range(3)]
     assert rows[0]["torque_by_joint_over_distance_nms"] == {"hip": 3, "knee": 22, "ankle": 11}
     assert rows[0]["torque_over_distance_nms"] == 36 and rows[0]["covered_distance"]
@@ -185,6 +189,9 @@ def test_load_splits_each_walk_by_joint_with_its_total():
     assert split == pytest.approx({"hip": 3 / 0.8, "knee": 22 / 0.8, "ankle": 11 / 0.8})
     assert rows[1]["torque_over_distance_nms"] == pytest.approx(sum(split.values()))
     assert rows[1]["work_over_distance_j"] == pytest.approx(8 / 0.8)
+    assert rows[0]["torque_cap_over_distance_nms"] == 50  # the cap is scaled as the torque is
+    assert rows[1]["torque_cap_over_distance_nms"] == pytest.approx(50 / 0.8)
+    assert rows[2]["torque_cap_over_distance_nms"] is None
     assert rows[2]["torque_by_joint_over_distance_nms"] is None
     assert rows[2]["torque_over_distance_nms"] is None
     means = load.joint_means(rows)  # the null walk drops out of the mean

@@ -39,7 +39,7 @@ def test_fall_time_equals_seconds_walked(base_model, traced):
 @pytest.mark.parametrize("genes", [genome.handset(), falling_genes()], ids=["walks", "falls"])
 def test_torque_by_joint_integrates_each_joints_trace(base_model, traced, genes):
     """Σ over the walked steps of |τ| of each joint × dt (a walk that falls stops counting at
-    its fall), and the six add up to the total ∫Σ|τ|dt."""
+    its fall), and the six add up to the total ∫Σ|τ|dt; likewise ∫Σ cap dt, with |τ| ≤ cap."""
     res, tr = traced(base_model, sim.scenario(genes, jax.random.PRNGKey(1), 0.2))
     alive = np.asarray(tr.alive)
     walked = np.concatenate([[True], alive[:-1]])  # step i counts if up before it
@@ -48,6 +48,14 @@ def test_torque_by_joint_integrates_each_joints_trace(base_model, traced, genes)
     np.testing.assert_allclose(by_joint, want, rtol=1e-4)
     assert by_joint.sum() == pytest.approx(float(res.torque_integral_nms), rel=1e-5)
     assert (by_joint > 0).all() and alive.all() != bool(res.fell)
+    # The cap the network set, summed the same way. The servo keeps to it but for a few steps:
+    # its implicit damping acts on the next velocity, which a contact impulse can move by more
+    # than the explicit test foresaw (up to ~50 N·m over the cap, on 0.9 % / 2.5 % of these steps).
+    tau, cap = np.abs(np.asarray(tr.torque_nm)), np.asarray(tr.torque_cap_nm)
+    assert np.mean(tau > cap + 1e-3) < 0.05 and np.any(tau < 0.5 * cap)
+    assert float(res.torque_integral_nms) < float(res.torque_cap_integral_nms)
+    want_cap = (cap * walked[:, None]).sum() * body.TIMESTEP_S
+    assert float(res.torque_cap_integral_nms) == pytest.approx(want_cap, rel=1e-4)
 
 
 def test_a_load_is_reported_and_priced_by_the_unloaded_units(base_model, traced):

@@ -49,12 +49,16 @@ for run in map(Path, a.runs):
     dist, per_m, covered = course(res, (n, k), a.distance)
     fell = np.asarray(res.fell).reshape(n, k)
     ratio = per_m[:, -1] / per_m[:, 0]
+    # the same walks priced by the motors' cap (sim.Result.torque_cap_integral_nms, session 23)
+    cap_m = np.asarray(res.torque_cap_integral_nms).reshape(n, k) / np.maximum(np.abs(dist), 1e-9)
+    cap_ratio = cap_m[:, -1] / cap_m[:, 0]
     up = covered.all(axis=1)
     order = [int(i) for i in np.argsort(np.where(up, ratio, np.inf)) if up[i]]
     rows = [{"index": i, "island": i // ga_cfg.pop, "member": i % ga_cfg.pop,
              "body_mass_kg": float(body_kg[i]), "distance_m": dist[i].tolist(),
              "fell": fell[i].tolist(), "torque_per_m": per_m[i].tolist(),
-             "ratio": float(ratio[i])} for i in range(n)]  # fmt: skip
+             "ratio": float(ratio[i]), "cap_per_m": cap_m[i].tolist(),
+             "cap_ratio": float(cap_ratio[i])} for i in range(n)]  # fmt: skip
     report["runs"][str(run)] = {"generation": gen, "genomes": n, "wall_s": wall,
                                 "covered_at_every_load": int(up.sum()), "ranked": order,
                                 "rows": rows}  # fmt: skip
@@ -65,8 +69,13 @@ for run in map(Path, a.runs):
     for i in order[: a.top]:
         print(
             f"  #{i:3d} (island {i // ga_cfg.pop}): ratio {ratio[i]:.3f}, torque/m "
-            f"{per_m[i, 0]:.1f} → {per_m[i, -1]:.1f}, {dist[i, -1]:.1f} m at {a.loads[-1]:g} %"
+            f"{per_m[i, 0]:.1f} → {per_m[i, -1]:.1f}, {dist[i, -1]:.1f} m at {a.loads[-1]:g} %; "
+            f"cap ratio {cap_ratio[i]:.3f}"
         )
+    if up.any():
+        best = int(np.argmin(np.where(up, cap_ratio, np.inf)))
+        print(f"  lowest cap ratio among the carriers: #{best} {cap_ratio[best]:.3f} "
+              f"(torque ratio {ratio[best]:.3f})")  # fmt: skip
     for i in order[: a.top]:  # the genome files, for load.py and velocity.py
         genome.save(str(run / f"screen_{i}.npz"), pop[i], **{k_: v for k_, v in meta.items()
                     if np.ndim(v) == 0}, screened_from=f"{run} generation {gen} #{i}")  # fmt: skip
