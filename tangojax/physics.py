@@ -88,6 +88,8 @@ def step(
     reached, −k·v goes into the joint damping that MuJoCo's Euler integrator treats implicitly
     (τ = k·(v_desired − v_next), stable for any k) and k·v_desired into the motor; where the cap is
     reached the motor gives ±cap and no servo damping (a saturated motor is a constant torque).
+    The implicit servo can pass the cap in a step where a contact impulse moves v_next more than
+    the explicit test foresaw (tests/test_sim.py: up to ~50 N·m, on a few % of the steps).
     """
     v_des = jnp.reshape(v_desired, (6,))
     cap = jnp.abs(jnp.reshape(max_torque, (6,)))

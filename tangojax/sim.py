@@ -103,7 +103,7 @@ class Result:
     torque_integral_nms: jax.Array  # ∫ Σ|τ| dt
     torque_by_joint_nms: jax.Array  # (6,) ∫ |τ| dt of hip, knee, ankle left, then right
     # ∫ Σ cap dt: the maximum torque the network made available to its six motors (Fig. 2's
-    # second actuator input, ODE's fmax), whether or not the servo used it (|τ| ≤ cap)
+    # second actuator input, ODE's fmax), whether or not the servo used it (physics.step)
     torque_cap_integral_nms: jax.Array
     mechanical_work_j: jax.Array  # ∫ Σ|τ·ω| dt
     steps_forward: jax.Array  # touchdowns of the leading foot ahead of the other
@@ -127,7 +127,7 @@ class Trace:
     torso_vel_m_s: jax.Array  # (T,)
     push_force_n: jax.Array  # (T,)
     torque_nm: jax.Array  # (T, 6)
-    torque_cap_nm: jax.Array  # (T, 6) the motors' maximum torque (|torque_nm| ≤ it)
+    torque_cap_nm: jax.Array  # (T, 6) the motors' maximum torque (physics.step keeps to it)
     alive: jax.Array  # (T,) bool
     neurons: jax.Array  # (T, 2, N_PER_LEG) controller states y (leg L/R, controller.WIN … STR)
 

@@ -16,10 +16,9 @@ def result(**kw):
     base = dict(seconds_walked=10.0, fell=False, diverged=False, mean_torque_nm=1.0,
                 mean_abs_hip_acc_z_m_s2=0.5, mean_abs_pitch_rad=0.25, mean_push_force_n=3.0,
                 torque_integral_nms=0.0, torque_by_joint_nms=[0.0] * 6, torque_cap_integral_nms=0.0,
-                mechanical_work_j=0.0,
-                steps_forward=0.0, steps_backward=0.0, distance_m=0.0, mean_velocity_m_s=0.0,
-                body_mass_kg=40.0, load_kg=0.0, hip_height_m=0.5, reflex_fires=[0.0, 0.0],
-                flight_s=0.0)  # fmt: skip
+                mechanical_work_j=0.0, steps_forward=0.0, steps_backward=0.0, distance_m=0.0,
+                mean_velocity_m_s=0.0, body_mass_kg=40.0, load_kg=0.0, hip_height_m=0.5,
+                reflex_fires=[0.0, 0.0], flight_s=0.0)  # fmt: skip
     base.update(kw)
     return sim.Result(**{k: jnp.asarray(v) for k, v in base.items()})
 

@@ -39,7 +39,7 @@ def test_fall_time_equals_seconds_walked(base_model, traced):
 @pytest.mark.parametrize("genes", [genome.handset(), falling_genes()], ids=["walks", "falls"])
 def test_torque_by_joint_integrates_each_joints_trace(base_model, traced, genes):
     """Σ over the walked steps of |τ| of each joint × dt (a walk that falls stops counting at
-    its fall), and the six add up to the total ∫Σ|τ|dt; likewise ∫Σ cap dt, with |τ| ≤ cap."""
+    its fall), and the six add up to the total ∫Σ|τ|dt; likewise ∫Σ cap dt of the motors' cap."""
     res, tr = traced(base_model, sim.scenario(genes, jax.random.PRNGKey(1), 0.2))
     alive = np.asarray(tr.alive)
     walked = np.concatenate([[True], alive[:-1]])  # step i counts if up before it
