@@ -41,13 +41,19 @@ def walks(seconds: float, meta: dict, genes, keys, speeds_m_s, loads_kg):
     return res, time.time() - t0
 
 
+def per_metre(total, dist):
+    """`total` (a Result field) per metre of `dist`, reshaped like it (NaN under load.py's
+    MIN_DISTANCE_M)."""
+    tot = np.asarray(total).reshape(dist.shape)
+    return np.where(np.abs(dist) > L.MIN_DISTANCE_M, tot / np.maximum(np.abs(dist), 1e-9), np.nan)
+
+
 def course(res, shape, distance_m: float):
     """Fig. 6 course figures of `walks` results reshaped to `shape`: (signed distance m, torque
     per metre N·m·s/m (NaN under load.py's MIN_DISTANCE_M), covered: neither fell nor diverged
     and within load.py's REACHED_TOLERANCE of `distance_m`)."""
     dist = np.asarray(res.distance_m).reshape(shape)
-    tq = np.asarray(res.torque_integral_nms).reshape(shape)
-    per_m = np.where(np.abs(dist) > L.MIN_DISTANCE_M, tq / np.maximum(np.abs(dist), 1e-9), np.nan)
+    per_m = per_metre(res.torque_integral_nms, dist)
     bad = (np.asarray(res.fell) | np.asarray(res.diverged)).reshape(shape)
     covered = ~bad & (np.abs(dist - distance_m) <= L.REACHED_TOLERANCE * distance_m)
     return dist, per_m, covered

@@ -23,7 +23,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "experiments"))
 
 import load as L  # noqa: E402
-from _run import course, latest_population, walks  # noqa: E402
+from _run import course, latest_population, per_metre, walks  # noqa: E402
 
 from tangojax import genome  # noqa: E402
 
@@ -50,7 +50,7 @@ for run in map(Path, a.runs):
     fell = np.asarray(res.fell).reshape(n, k)
     ratio = per_m[:, -1] / per_m[:, 0]
     # the same walks priced by the motors' cap (sim.Result.torque_cap_integral_nms, session 23)
-    cap_m = np.asarray(res.torque_cap_integral_nms).reshape(n, k) / np.maximum(np.abs(dist), 1e-9)
+    cap_m = per_metre(res.torque_cap_integral_nms, dist)
     cap_ratio = cap_m[:, -1] / cap_m[:, 0]
     up = covered.all(axis=1)
     order = [int(i) for i in np.argsort(np.where(up, ratio, np.inf)) if up[i]]
