@@ -127,7 +127,7 @@ class Trace:
     torso_vel_m_s: jax.Array  # (T,)
     push_force_n: jax.Array  # (T,)
     torque_nm: jax.Array  # (T, 6)
-    torque_cap_nm: jax.Array  # (T, 6) the motors' maximum torque (physics.step keeps to it)
+    torque_cap_nm: jax.Array  # (T, 6) the motors' maximum torque (≥ |τ| but at impacts)
     alive: jax.Array  # (T,) bool
     neurons: jax.Array  # (T, 2, N_PER_LEG) controller states y (leg L/R, controller.WIN … STR)
 
