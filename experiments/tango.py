@@ -81,6 +81,7 @@ EVAL_FLAGS = {
     "fast_speed_m_s": "--fast-speed-m-s",
     "fast_min_speed_m_s": "--fast-min-speed-m-s",
     "fitness_units": "--fitness-units",
+    "torque_measure": "--torque-measure",
 }
 # Evaluation settings added after runs were checkpointed, with the value those runs had: a
 # checkpoint without the key resumes as if it held this value.
@@ -103,6 +104,7 @@ LATER_EVAL_DEFAULTS = {
     "eval.push_off_deadzone": 0.0,
     "eval.ankle_torque_nm": 100.0,
     "eval.hip_torque_nm": 100.0,
+    "eval.torque_measure": "applied",
     "select.trials": 0,  # champion selection (tangojax.champion) came later: runs had none
     "select.seed": 0,
 }  # min/max_speed_m_s were EvalConfig fields from the start, so every checkpoint records them
@@ -347,6 +349,14 @@ def build_parser() -> argparse.ArgumentParser:
         "walking body's weight, load included (body, default), the body's weight without its "
         "--max-load-pct load, so that carrying costs p as in Fig. 6 (unloaded), or nothing, "
         "N·m and N (si; tangojax.fitness)",
+    )
+    a(
+        "--torque-measure",
+        choices=("applied", "cap"),
+        default=None,
+        help="biped: which torque p of equation (2) is: what the servos applied (applied, "
+        "default) or the maximum torque the network gave its motors each step, Fig. 2's "
+        "input and ODE's fmax (cap), the one load.py's motors' cap ratio reads",
     )
     a(
         "--select-trials",

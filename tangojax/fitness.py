@@ -20,6 +20,7 @@ from tangojax import body, controller, shard, sim
 NUM_GENES = sim.NUM_GENES
 DIRECTION_SCORES = ("worse", "mean", "forward", "backward")
 FITNESS_UNITS = ("body", "unloaded", "si")
+TORQUE_MEASURES = ("applied", "cap")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -31,6 +32,10 @@ class EvalConfig:
     min_speed_m_s: float = 0.1  # desired speeds are drawn uniformly from [min, max]
     max_speed_m_s: float = 0.3
     fitness_units: str = "body"  # units of p, z, f in equation (2): FITNESS_UNITS (see below)
+    # which torque p of equation (2) means: "applied" (|τ| the servos exerted) or "cap" (the
+    # maximum torque the network gave its motors, Fig. 2's input and ODE's fmax, which ODE does
+    # not report back; sim.Result.mean_torque_cap_nm): TORQUE_MEASURES
+    torque_measure: str = "applied"
     internal_noise: float = 0.0  # e of equation (3) during evolution (fraction)
     external_noise: float = 0.0  # e of equation (4) during evolution (fraction)
     early_exit: bool = True  # stop a batch once all its walks fell (sim.SimConfig.early_exit)
@@ -53,21 +58,14 @@ class EvalConfig:
     # unloaded (0, the paper) and Fig. 6 then walks with up to 200 %. In "body" units p and f
     # are measured against the loaded weight, so carrying is not scored as wasted torque
     max_load_pct: float = 0.0
-    # the last `heavy_trials` of the `trials` (pushed, after the standing ones) carry exactly
-    # max_load_pct instead of a draw: a drawn load is above 150 % in only a quarter of the trials
-    # at 200 %, and GA runs so scored lost their 200 % carriers (results/EVOLUTION.md, session
-    # 16). Scored by the worse of two it still gives no signal (every genome of A37 fell
-    # backward at 200 %, session 17): see heavy_direction_score. 0: all drawn
+    # the last `heavy_trials` pushed trials carry exactly max_load_pct instead of a draw, which
+    # exceeds 150 % of 200 % in only a quarter of the trials (results/EVOLUTION.md, session 16)
     heavy_trials: int = 0
-    # how long each heavy trial lasts, s (0: episode_seconds). A37's genomes fell after a median
-    # 1.7 m at 200 % and 0.25 m/s, about 7 s, which keeps 70 % of a 10 s trial's t (session 17),
-    # so a longer heavy trial makes the fall cost more. But t also weighs it: 30 s heavy trials
-    # among 10 s ones (A39) lost the first steps at 20–190 % (session 18). The batch then runs
-    # this long; the other walks stop at episode_seconds
+    # how long each heavy trial lasts, s (0: episode_seconds): a loaded fall then costs more t,
+    # but t weighs the trial more too (sessions 17–18); the batch then runs this long
     heavy_seconds: float = 0.0
-    # how the heavy trials' two walks combine ("": as direction_score). The champion of session
-    # 13 carries 200 % forward, as Fig. 6 walks, but falls backward within 2.4 s, as every genome
-    # of A37 did, so the worse of two gave the heavy trials no signal (session 17); "forward"
+    # how the heavy trials' two walks combine ("": as direction_score); loaded genomes fell
+    # backward, so the worse of two gave no signal (session 17); "forward" scores Fig. 6's walk
     heavy_direction_score: str = ""
     # the heavy trials' push target, m/s (0: drawn as the others'; Fig. 6 pushes to 0.25)
     heavy_speed_m_s: float = 0.0
@@ -117,6 +115,9 @@ class EvalConfig:
         if self.fitness_units not in FITNESS_UNITS:
             raise ValueError(f"fitness_units must be one of {', '.join(FITNESS_UNITS)}, "
                              f"got {self.fitness_units!r}")  # fmt: skip
+        if self.torque_measure not in TORQUE_MEASURES:
+            raise ValueError(f"torque_measure must be one of {', '.join(TORQUE_MEASURES)}, "
+                             f"got {self.torque_measure!r}")  # fmt: skip
         if not 0 <= self.max_load_pct < float("inf"):
             raise ValueError(f"max_load_pct must be a finite value ≥ 0, got {self.max_load_pct}")
         pushed = self.trials - self.standing_trials
@@ -164,7 +165,7 @@ class EvalConfig:
         check_direction_score(self.direction_score)
 
 
-def fitness_from_result(r: sim.Result, units: str = "body") -> jax.Array:
+def fitness_from_result(r: sim.Result, units: str = "body", torque: str = "applied") -> jax.Array:
     """Equation (2): t · 1/(1+p) · 1/(1+z) · 1/(1+x) · 1/(1+f); 0 for a diverged walk.
 
     The paper leaves the units of p, z and f open (ODE units). With `units="si"` they are N·m,
@@ -174,17 +175,21 @@ def fitness_from_result(r: sim.Result, units: str = "body") -> jax.Array:
     f / (m·g); x is in radians either way. Under a §5.3 load m is the loaded mass in "body"
     units, so the torque of carrying is measured against the heavier weight and costs less p
     per N·m; `units="unloaded"` takes m without the load, so p counts every N·m alike, as Fig. 6
-    does (and f the push), the same as "body" when nothing is carried.
+    does (and f the push), the same as "body" when nothing is carried. `torque` picks p's
+    torque (`EvalConfig.torque_measure`).
     """
-    t, p, z, x, f = fitness_terms(r, units)
+    t, p, z, x, f = fitness_terms(r, units, torque)
     fit = t / (1.0 + p) / (1.0 + z) / (1.0 + x) / (1.0 + f)
     return jnp.where(r.diverged | ~jnp.isfinite(fit), 0.0, fit)
 
 
-def fitness_terms(r: sim.Result, units: str = "body"):
-    """(t, p, z, x, f) of equation (2) in `units` (see `fitness_from_result`): each penalty
-    divides the fitness by 1 + its value, so the largest one costs the most."""
-    p, z, f = r.mean_torque_nm, r.mean_abs_hip_acc_z_m_s2, r.mean_push_force_n
+def fitness_terms(r: sim.Result, units: str = "body", torque: str = "applied"):
+    """(t, p, z, x, f) of equation (2) in `units`, p of `torque` (see `fitness_from_result`):
+    each penalty divides the fitness by 1 + its value, so the largest one costs the most."""
+    if torque not in TORQUE_MEASURES:
+        raise ValueError(f"torque must be one of {', '.join(TORQUE_MEASURES)}, got {torque!r}")
+    p = r.mean_torque_nm if torque == "applied" else r.mean_torque_cap_nm
+    z, f = r.mean_abs_hip_acc_z_m_s2, r.mean_push_force_n
     if units in ("body", "unloaded"):
         mass_kg = r.body_mass_kg if units == "body" else r.body_mass_kg - r.load_kg
         weight = mass_kg * sim.GRAVITY_M_S2
@@ -309,7 +314,7 @@ def _reduce(res: sim.Result, n: int, cfg: EvalConfig):
     """Flat walks of n genomes -> (fitness (n,), Result (n, trials, 2))."""
     axes = (n, cfg.trials, 2)  # (individual, trial, direction, …)
     res = jax.tree.map(lambda a: a.reshape(axes + a.shape[1:]), res)
-    per_dir = fitness_from_result(res, cfg.fitness_units)
+    per_dir = fitness_from_result(res, cfg.fitness_units, cfg.torque_measure)
     per_trial = combine_directions(per_dir, cfg.direction_score)
     if cfg.heavy_direction_score not in ("", cfg.direction_score):  # static
         heavy_score = combine_directions(per_dir, cfg.heavy_direction_score)

@@ -105,6 +105,7 @@ class Result:
     # ∫ Σ cap dt: the maximum torque the network made available to its six motors (Fig. 2's
     # second actuator input, ODE's fmax), whether or not the servo used it (physics.step)
     torque_cap_integral_nms: jax.Array
+    mean_torque_cap_nm: jax.Array  # the same cap's mean Σ over the time walked (p, "cap")
     mechanical_work_j: jax.Array  # ∫ Σ|τ·ω| dt
     steps_forward: jax.Array  # touchdowns of the leading foot ahead of the other
     steps_backward: jax.Array  # touchdowns behind the other
@@ -313,6 +314,7 @@ def rollout(base_model: mjx.Model, sc: Scenario, cfg: SimConfig):
         torque_integral_nms=c.sums[0] * dt,
         torque_by_joint_nms=c.sums[7:13] * dt,
         torque_cap_integral_nms=c.sums[13] * dt,
+        mean_torque_cap_nm=c.sums[13] / n,
         mechanical_work_j=c.sums[4] * dt,
         steps_forward=c.feet.steps[0],
         steps_backward=c.feet.steps[1],

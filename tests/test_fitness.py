@@ -16,9 +16,9 @@ def result(**kw):
     base = dict(seconds_walked=10.0, fell=False, diverged=False, mean_torque_nm=1.0,
                 mean_abs_hip_acc_z_m_s2=0.5, mean_abs_pitch_rad=0.25, mean_push_force_n=3.0,
                 torque_integral_nms=0.0, torque_by_joint_nms=[0.0] * 6, torque_cap_integral_nms=0.0,
-                mechanical_work_j=0.0, steps_forward=0.0, steps_backward=0.0, distance_m=0.0,
-                mean_velocity_m_s=0.0, body_mass_kg=40.0, load_kg=0.0, hip_height_m=0.5,
-                reflex_fires=[0.0, 0.0], flight_s=0.0)  # fmt: skip
+                mean_torque_cap_nm=2.0, mechanical_work_j=0.0, steps_forward=0.0,
+                steps_backward=0.0, distance_m=0.0, mean_velocity_m_s=0.0, body_mass_kg=40.0,
+                load_kg=0.0, hip_height_m=0.5, reflex_fires=[0.0, 0.0], flight_s=0.0)  # fmt: skip
     base.update(kw)
     return sim.Result(**{k: jnp.asarray(v) for k, v in base.items()})
 
@@ -42,6 +42,14 @@ def test_equation_2_on_known_inputs():
         fitness.fitness_from_result(result(), "furlongs")
     with pytest.raises(ValueError, match="fitness_units"):
         fitness.make_evaluate(fitness.EvalConfig(fitness_units="furlongs"))
+    # p of the motors' cap: 2 N·m here instead of the applied 1
+    expected = 10.0 / (1 + 2.0 / (w * 0.5)) / (1 + 0.5 / 9.81) / 1.25 / (1 + 3.0 / w)
+    assert float(fitness.fitness_from_result(result(), torque="cap")) == pytest.approx(expected)
+    assert fitness.fitness_terms(result(), "si", "cap")[1] == 2.0
+    with pytest.raises(ValueError, match="torque"):
+        fitness.fitness_from_result(result(), torque="peak")
+    with pytest.raises(ValueError, match="torque_measure"):
+        fitness.make_evaluate(fitness.EvalConfig(torque_measure="peak"))
     assert float(fitness.fitness_from_result(result(seconds_walked=0.0))) == 0.0
     assert float(fitness.fitness_from_result(result(diverged=True))) == 0.0
     assert float(fitness.fitness_from_result(result(mean_torque_nm=float("nan")))) == 0.0

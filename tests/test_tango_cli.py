@@ -212,6 +212,7 @@ def test_choice_flags_offer_what_the_fitness_module_accepts(tango):
     acts = {a.dest: a for a in tango.build_parser()._actions}
     assert tuple(acts["fitness_units"].choices) == fitness.FITNESS_UNITS
     assert tuple(acts["direction_score"].choices) == fitness.DIRECTION_SCORES
+    assert tuple(acts["torque_measure"].choices) == fitness.TORQUE_MEASURES
 
 
 def test_changed_config_on_resume_is_refused_and_leaves_the_run_alone(tango, runs, capsys):
