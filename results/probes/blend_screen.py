@@ -113,7 +113,8 @@ for i, (t, al, ab) in enumerate(labels):
         genome.save(
             str(f),
             pop[i],
-            **{k: v for k, v in meta.items() if np.ndim(v) == 0},
+            # the base's own blended_from (the champion is a blend) gives way to this one's
+            **{k: v for k, v in meta.items() if np.ndim(v) == 0 and k != "blended_from"},
             blended_from=f"{a.base} + {al:g}·({t} − {a.base})"
             + ("" if ab is None else f", the body genes at α = {ab:g}"),
         )
