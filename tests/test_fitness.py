@@ -339,3 +339,19 @@ def test_select_fn_scores_candidates_on_fixed_trials_in_the_same_batch(evaluate)
     # its own trial count, the unpushed share of them kept
     sel = fitness.select_config(fitness.EvalConfig(trials=20, standing_trials=3), 40)
     assert (sel.trials, sel.standing_trials) == (40, 6)
+
+
+def test_torque_measure_reaches_the_population_score_and_the_selection():
+    """--torque-measure cap: every trial's p is the motors' cap (2 N·m in `result()`), not the
+    applied 1 N·m, so the same walks score lower; the champion's selection keeps the measure."""
+    cfg = fitness.EvalConfig(trials=2, torque_measure="cap")
+    walked = np.float32([10.0, 10.0, 8.0, 9.0])  # (trial, direction)
+    flat = jax.tree.map(lambda a: jnp.broadcast_to(a, (4,) + a.shape), result())
+    flat = flat.replace(seconds_walked=jnp.asarray(walked))
+    f = lambda t, m: float(fitness.fitness_from_result(result(seconds_walked=t), torque=m))  # noqa: E731
+    cap, _ = fitness._reduce(flat, 1, cfg)
+    applied, _ = fitness._reduce(flat, 1, dataclasses.replace(cfg, torque_measure="applied"))
+    assert float(cap[0]) == pytest.approx((f(10.0, "cap") + f(8.0, "cap")) / 2, rel=1e-6)
+    assert float(applied[0]) == pytest.approx((f(10.0, "applied") + f(8.0, "applied")) / 2)
+    assert float(cap[0]) < float(applied[0])
+    assert fitness.select_config(cfg, 4).torque_measure == "cap"
