@@ -57,7 +57,7 @@ def test_torque_by_joint_integrates_each_joints_trace(base_model, traced, genes)
     want_cap = (cap * walked[:, None]).sum() * body.TIMESTEP_S
     assert float(res.torque_cap_integral_nms) == pytest.approx(want_cap, rel=1e-4)
     # its mean, p of equation (2) with torque_measure "cap", is over the same walked steps
-    mean_cap = (cap * walked[:, None]).sum(1)[walked].mean()
+    mean_cap = cap.sum(1)[walked].mean()
     assert float(res.mean_torque_cap_nm) == pytest.approx(mean_cap, rel=1e-4)
     assert float(res.mean_torque_cap_nm) > float(res.mean_torque_nm)
     p = {m: float(fitness.fitness_terms(res, "si", m)[1]) for m in fitness.TORQUE_MEASURES}
