@@ -52,7 +52,9 @@ for pair in a.pairs:
     run = Path(run_s)
     scr = json.loads(Path(screen_s).read_text())["runs"]
     gen, pop, _, meta = latest_population(run)
-    entry = scr.get(run_s) or next(iter(scr.values()))
+    if run_s not in scr and len(scr) != 1:
+        sys.exit(f"pareto_screen.py: {screen_s} screened {sorted(scr)}, not {run_s}")
+    entry = scr.get(run_s) or next(iter(scr.values()))  # one run screened under another path
     if entry["generation"] != gen or entry["genomes"] != len(pop):
         sys.exit(f"pareto_screen.py: {screen_s} screened generation {entry['generation']}, "
                  f"{run} is at {gen}")  # fmt: skip
