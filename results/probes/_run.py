@@ -41,6 +41,14 @@ def walks(seconds: float, meta: dict, genes, keys, speeds_m_s, loads_kg):
     return res, time.time() - t0
 
 
+def save_genome(path, genes, meta: dict, **provenance):
+    """genome.save of `genes` with `meta`'s scalar entries (a genome file's metadata) and
+    `provenance`, which replaces a same-named entry: a blend of a blend, a screen of a screened
+    genome."""
+    scalars = {k: v for k, v in meta.items() if np.ndim(v) == 0}
+    genome.save(str(path), genes, **(scalars | provenance))
+
+
 def per_metre(total, dist):
     """`total` (a Result field) per metre of `dist`, reshaped like it (NaN under load.py's
     MIN_DISTANCE_M)."""

@@ -25,7 +25,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "experiments"))
 
 import load as L  # noqa: E402
-from _run import course, walks  # noqa: E402
+from _run import course, save_genome, walks  # noqa: E402
 
 from tangojax import body, genome  # noqa: E402
 
@@ -110,11 +110,10 @@ for i, (t, al, ab) in enumerate(labels):
     if ok and a.save:
         tag = f"{al:.2f}" if ab is None else f"{al:.2f}_body{ab:.2f}"
         f = Path(__file__).with_name(f"{Path(t).stem}_blend{tag}.npz")
-        genome.save(
-            str(f),
+        save_genome(
+            f,
             pop[i],
-            # the base's own blended_from (the champion is a blend) gives way to this one's
-            **{k: v for k, v in meta.items() if np.ndim(v) == 0 and k != "blended_from"},
+            meta,  # its blended_from (the champion is a blend) gives way to this one's
             blended_from=f"{a.base} + {al:g}·({t} − {a.base})"
             + ("" if ab is None else f", the body genes at α = {ab:g}"),
         )

@@ -24,9 +24,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _run import latest_population, walks  # noqa: E402
-
-from tangojax import genome  # noqa: E402
+from _run import latest_population, save_genome, walks  # noqa: E402
 
 p = argparse.ArgumentParser()
 p.add_argument("pairs", nargs="+", metavar="RUN=SCREEN")
@@ -89,8 +87,7 @@ for pair in a.pairs:
               f"falls by speed {r['falls_by_speed']}")  # fmt: skip
     for r in clean[: a.top]:
         print(f"  clean #{r['index']:3d}: ratio {r['ratio']:.3f}, cap ratio {r['cap_ratio']:.3f}")
-        kept = {k: v_ for k, v_ in meta.items() if np.ndim(v_) == 0 and k != "screened_from"}
-        genome.save(str(run / f"pareto_{r['index']}.npz"), pop[r["index"]], **kept,
+        save_genome(run / f"pareto_{r['index']}.npz", pop[r["index"]], meta,
                     screened_from=f"{run} generation {gen} #{r['index']}")  # fmt: skip
 Path(a.out).write_text(json.dumps(report, indent=1))
 print(f"wrote {a.out}")

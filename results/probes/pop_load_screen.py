@@ -23,9 +23,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "experiments"))
 
 import load as L  # noqa: E402
-from _run import course, latest_population, per_metre, walks  # noqa: E402
-
-from tangojax import genome  # noqa: E402
+from _run import course, latest_population, per_metre, save_genome, walks  # noqa: E402
 
 p = argparse.ArgumentParser()
 p.add_argument("runs", nargs="+")
@@ -77,7 +75,7 @@ for run in map(Path, a.runs):
         print(f"  lowest cap ratio among the carriers: #{best} {cap_ratio[best]:.3f} "
               f"(torque ratio {ratio[best]:.3f})")  # fmt: skip
     for i in order[: a.top]:  # the genome files, for load.py and velocity.py
-        genome.save(str(run / f"screen_{i}.npz"), pop[i], **{k_: v for k_, v in meta.items()
-                    if np.ndim(v) == 0}, screened_from=f"{run} generation {gen} #{i}")  # fmt: skip
+        save_genome(run / f"screen_{i}.npz", pop[i], meta,
+                    screened_from=f"{run} generation {gen} #{i}")  # fmt: skip
 Path(a.out).write_text(json.dumps(report, indent=1))
 print(f"wrote {a.out}")
