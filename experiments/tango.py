@@ -80,6 +80,7 @@ EVAL_FLAGS = {
     "fast_trials": "--fast-trials",
     "fast_speed_m_s": "--fast-speed-m-s",
     "fast_min_speed_m_s": "--fast-min-speed-m-s",
+    "fast_weight": "--fast-weight",
     "fitness_units": "--fitness-units",
     "torque_measure": "--torque-measure",
 }
@@ -101,6 +102,7 @@ LATER_EVAL_DEFAULTS = {
     "eval.fast_trials": 0,
     "eval.fast_speed_m_s": 0.0,
     "eval.fast_min_speed_m_s": 0.0,
+    "eval.fast_weight": 1.0,
     "eval.push_off_deadzone": 0.0,
     "eval.ankle_torque_nm": 100.0,
     "eval.hip_torque_nm": 100.0,
@@ -340,6 +342,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="biped: with --fast-trials > 1, spread their push targets evenly from this up to "
         "--fast-speed-m-s, m/s, so that the walks just below the fastest are tested too "
         "(default 0: all at --fast-speed-m-s)",
+    )
+    a(
+        "--fast-weight",
+        type=_float_in(0.0, math.inf, lo_open=True),
+        default=None,
+        help="biped: with --fast-trials, how much each of them weighs in the mean of equation "
+        "(2) over trials, so that a fall at the fastest pushes costs more than the torque it "
+        "saves (default 1: as any trial)",
     )
     a(
         "--fitness-units",

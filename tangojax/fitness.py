@@ -83,6 +83,9 @@ class EvalConfig:
     # trial: fast_speed_m_s). A44's cheapest 200 % carriers walked +-0.3 m/s, the fast trials'
     # speed, but fell at -0.25 (results/EVOLUTION.md, session 21). 0: all at fast_speed_m_s
     fast_min_speed_m_s: float = 0.0
+    # how much each fast trial weighs in the mean over trials (1: as any other): a fall there
+    # costs its share of t, which the cheap 200 % carriers paid for less torque (session 25)
+    fast_weight: float = 1.0
 
     def wiring(self) -> controller.Wiring:
         # by name, from Wiring's own fields: a new wiring switch cannot be dropped here
@@ -153,10 +156,12 @@ class EvalConfig:
         for name in ("heavy_direction_score", "heavy_speed_m_s"):
             if getattr(self, name) and not self.heavy_trials:
                 raise ValueError(f"{name} needs heavy_trials > 0 (the trials it sets)")
-        if not 0 < self.heavy_weight < float("inf"):
-            raise ValueError(f"heavy_weight must be a finite value > 0, got {self.heavy_weight}")
-        if self.heavy_weight != 1 and not self.heavy_trials:
-            raise ValueError("heavy_weight needs heavy_trials > 0 (the trials it weighs)")
+        for name, group in (("heavy_weight", "heavy_trials"), ("fast_weight", "fast_trials")):
+            w = getattr(self, name)
+            if not 0 < w < float("inf"):
+                raise ValueError(f"{name} must be a finite value > 0, got {w}")
+            if w != 1 and not getattr(self, group):
+                raise ValueError(f"{name} needs {group} > 0 (the trials it weighs)")
         if self.internal_noise < 0 or self.external_noise < 0:
             raise ValueError("noise levels must be ≥ 0")
         self.wiring().validate()
@@ -319,8 +324,9 @@ def _reduce(res: sim.Result, n: int, cfg: EvalConfig):
     if cfg.heavy_direction_score not in ("", cfg.direction_score):  # static
         heavy_score = combine_directions(per_dir, cfg.heavy_direction_score)
         per_trial = jnp.where(heavy_trials_mask(cfg), heavy_score, per_trial)
-    if cfg.heavy_weight != 1:  # static
+    if cfg.heavy_weight != 1 or cfg.fast_weight != 1:  # static
         w = jnp.where(heavy_trials_mask(cfg), cfg.heavy_weight, 1.0)  # (trials,)
+        w = jnp.where(fast_trials_mask(cfg), cfg.fast_weight, w)  # the groups are disjoint
         return (per_trial * w).sum(axis=1) / w.sum(), res  # weighted mean over trials
     return per_trial.mean(axis=1), res  # over trials
 

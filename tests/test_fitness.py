@@ -243,6 +243,27 @@ def test_heavy_weight_weighs_only_the_heavy_trials_in_the_mean():
         fitness.make_evaluate(fitness.EvalConfig(heavy_weight=2.0))
 
 
+def test_fast_weight_weighs_only_the_fast_trials_beside_the_heavy_ones():
+    cfg = fitness.EvalConfig(trials=4, standing_trials=1, fast_trials=1, fast_weight=2.0,
+                             max_load_pct=200.0, heavy_trials=1, heavy_weight=3.0)  # fmt: skip
+    # trials: standing 10 s, fast 8 s, drawn 6 s, heavy 4 s (both directions alike)
+    walked = np.repeat(np.float32([10.0, 8.0, 6.0, 4.0]), 2)
+    flat = jax.tree.map(lambda a: jnp.broadcast_to(a, (8,) + a.shape), result())
+    flat = flat.replace(seconds_walked=jnp.asarray(walked))
+    f = lambda t: float(fitness.fitness_from_result(result(seconds_walked=t)))  # noqa: E731
+    fit, _ = fitness._reduce(flat, 1, cfg)
+    want = (f(10.0) + 2 * f(8.0) + f(6.0) + 3 * f(4.0)) / 7
+    assert float(fit[0]) == pytest.approx(want, rel=1e-6)
+    only_fast, _ = fitness._reduce(flat, 1, dataclasses.replace(cfg, heavy_weight=1.0))
+    want = (f(10.0) + 2 * f(8.0) + f(6.0) + f(4.0)) / 5  # the static branch runs for it alone
+    assert float(only_fast[0]) == pytest.approx(want, rel=1e-6)
+    assert fitness.select_config(cfg, 2).fast_weight == 2.0
+    with pytest.raises(ValueError, match="fast_weight must be a finite value > 0"):
+        fitness.make_evaluate(dataclasses.replace(cfg, fast_weight=float("inf")))
+    with pytest.raises(ValueError, match="fast_weight needs fast_trials"):
+        fitness.make_evaluate(fitness.EvalConfig(fast_weight=2.0))
+
+
 def test_fast_trials_are_pushed_to_their_speed_unloaded_and_kept_by_selection():
     cfg = fitness.EvalConfig(trials=5, standing_trials=1, fast_trials=2, max_speed_m_s=0.35,
                              max_load_pct=200.0, heavy_trials=1)  # fmt: skip
