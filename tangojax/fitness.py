@@ -121,8 +121,9 @@ class EvalConfig:
         if self.torque_measure not in TORQUE_MEASURES:
             raise ValueError(f"torque_measure must be one of {', '.join(TORQUE_MEASURES)}, "
                              f"got {self.torque_measure!r}")  # fmt: skip
-        if not 0 <= self.max_load_pct < float("inf"):
-            raise ValueError(f"max_load_pct must be a finite value ≥ 0, got {self.max_load_pct}")
+        for name in ("max_load_pct", "fast_speed_m_s", "heavy_seconds", "heavy_speed_m_s"):
+            if not 0 <= getattr(self, name) < float("inf"):
+                raise ValueError(f"{name} must be a finite value ≥ 0, got {getattr(self, name)}")
         pushed = self.trials - self.standing_trials
         if not 0 <= self.heavy_trials <= pushed:
             raise ValueError(f"heavy_trials must be in [0, trials - standing_trials = {pushed}], "
@@ -131,37 +132,28 @@ class EvalConfig:
         if not 0 <= self.fast_trials <= free:
             raise ValueError(f"fast_trials must be in [0, trials - standing_trials - heavy_trials "
                              f"= {free}], got {self.fast_trials}")  # fmt: skip
-        if not 0 <= self.fast_speed_m_s < float("inf"):
-            raise ValueError(f"fast_speed_m_s must be a finite value ≥ 0, got "
-                             f"{self.fast_speed_m_s}")  # fmt: skip
-        if self.fast_speed_m_s and not self.fast_trials:
-            raise ValueError("fast_speed_m_s needs fast_trials > 0 (the trials it sets)")
         top = self.fast_top_speed_m_s()
         if not 0 <= self.fast_min_speed_m_s <= top:
             raise ValueError(f"fast_min_speed_m_s must be in [0, the fast trials' speed = "
                              f"{top}], got {self.fast_min_speed_m_s}")  # fmt: skip
-        if self.fast_min_speed_m_s and not self.fast_trials:
-            raise ValueError("fast_min_speed_m_s needs fast_trials > 0 (the trials it sets)")
         if self.heavy_trials and not self.max_load_pct > 0:
             raise ValueError("heavy_trials needs max_load_pct > 0 (the load they carry)")
-        if not 0 <= self.heavy_seconds < float("inf"):
-            raise ValueError(f"heavy_seconds must be a finite value ≥ 0, got {self.heavy_seconds}")
-        if self.heavy_seconds and not self.heavy_trials:
-            raise ValueError("heavy_seconds needs heavy_trials > 0 (the trials it lengthens)")
         if self.heavy_direction_score:
             check_direction_score(self.heavy_direction_score, "heavy_direction_score")
-        if not 0 <= self.heavy_speed_m_s < float("inf"):
-            raise ValueError(f"heavy_speed_m_s must be a finite value ≥ 0, got "
-                             f"{self.heavy_speed_m_s}")  # fmt: skip
-        for name in ("heavy_direction_score", "heavy_speed_m_s"):
-            if getattr(self, name) and not self.heavy_trials:
-                raise ValueError(f"{name} needs heavy_trials > 0 (the trials it sets)")
-        for name, group in (("heavy_weight", "heavy_trials"), ("fast_weight", "fast_trials")):
-            w = getattr(self, name)
-            if not 0 < w < float("inf"):
-                raise ValueError(f"{name} must be a finite value > 0, got {w}")
-            if w != 1 and not getattr(self, group):
-                raise ValueError(f"{name} needs {group} > 0 (the trials it weighs)")
+        for name in ("heavy_weight", "fast_weight"):
+            if not 0 < getattr(self, name) < float("inf"):
+                raise ValueError(f"{name} must be a finite value > 0, got {getattr(self, name)}")
+        for name, group, verb in (  # a setting of a trial group that the config has none of
+            ("fast_speed_m_s", "fast_trials", "sets"),
+            ("fast_min_speed_m_s", "fast_trials", "sets"),
+            ("fast_weight", "fast_trials", "weighs"),
+            ("heavy_seconds", "heavy_trials", "lengthens"),
+            ("heavy_direction_score", "heavy_trials", "sets"),
+            ("heavy_speed_m_s", "heavy_trials", "sets"),
+            ("heavy_weight", "heavy_trials", "weighs"),
+        ):
+            if getattr(self, name) != getattr(EvalConfig, name) and not getattr(self, group):
+                raise ValueError(f"{name} needs {group} > 0 (the trials it {verb})")
         if self.internal_noise < 0 or self.external_noise < 0:
             raise ValueError("noise levels must be ≥ 0")
         self.wiring().validate()
