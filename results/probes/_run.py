@@ -1,5 +1,6 @@
 """What the probes share: a run folder's latest population, and one batched call of walks."""
 
+import functools
 import json
 import sys
 import time
@@ -37,8 +38,13 @@ def walks(seconds: float, meta: dict, genes, keys, speeds_m_s, loads_kg):
     sc = jax.vmap(sim.scenario)(genes, keys, speeds, jnp.zeros(n), jnp.zeros(n),
                                 jnp.asarray(loads_kg, jnp.float32))  # fmt: skip
     t0 = time.time()
-    res, _ = jax.device_get(jax.block_until_ready(sim.make_batched_rollout(cfg)(sc)))
+    res, _ = jax.device_get(jax.block_until_ready(_rollout(cfg)(sc)))
     return res, time.time() - t0
+
+
+@functools.cache  # one compile per walk length and wiring: a probe's loop walks them again
+def _rollout(cfg: sim.SimConfig):
+    return sim.make_batched_rollout(cfg)
 
 
 def save_genome(path, genes, meta: dict, **provenance):
