@@ -84,7 +84,7 @@ class EvalConfig:
     # speed, but fell at -0.25 (results/EVOLUTION.md, session 21). 0: all at fast_speed_m_s
     fast_min_speed_m_s: float = 0.0
     # how much each fast trial weighs in the mean over trials (1: as any other): a fall there
-    # costs its share of t, which the cheap 200 % carriers paid for less torque (session 25)
+    # costs its share of t, and the cheap 200 % carriers fell there (sessions 25–26)
     fast_weight: float = 1.0
 
     def wiring(self) -> controller.Wiring:

@@ -95,7 +95,8 @@ for it in range(a.iterations):
            "parent_falls_by_speed": fell[0].sum(axis=1).tolist(),
            "parent_ratio": float(ratio[0]), "parent_covered": bool(covered[0]),
            "accepted": best, "wall_s": wall,
-           "candidates": [{"falls": int(f), "ratio": float(r), "covered": bool(c)}
+           "candidates": [{"falls": int(f), "ratio": float(r) if np.isfinite(r) else None,
+                           "covered": bool(c)}
                           for f, r, c in zip(falls, ratio, covered, strict=True)]}  # fmt: skip
     if best is not None:
         row |= {"new_falls": int(falls[best]), "new_ratio": float(ratio[best])}
