@@ -55,6 +55,27 @@ def save_genome(path, genes, meta: dict, **provenance):
     genome.save(str(path), genes, **(scalars | provenance))
 
 
+def screen_key(seed: int = 9) -> jax.Array:
+    """The one key of every course walk of the screens: split(PRNGKey(seed))[0], apart from
+    load.py's seed 0, so that its test stays unseen."""
+    return jax.random.split(jax.random.PRNGKey(seed), 1)[0]
+
+
+def load_course(meta: dict, genes, loads_pct, key, distance_m=60.0, speed_m_s=0.25):
+    """Fig. 6's course as load.py walks it (pushed to speed_m_s long enough for distance_m),
+    every genome (n, genes) at every load (k,) in % of its own body mass, in ONE batched call.
+    Returns (signed distance m (n, k), torque per metre (n, k), covered (n, k), host
+    sim.Result of the n · k walks, wall s)."""
+    genes = np.asarray(genes, np.float32)
+    body_kg = np.array([L.C.body_mass_kg(g) for g in genes])
+    load_kg = np.asarray(loads_pct, np.float32)[None, :] / 100.0 * body_kg[:, None]
+    k = load_kg.shape[1]
+    res, wall = walks(distance_m / speed_m_s, meta, np.repeat(genes, k, axis=0), key, speed_m_s,
+                      load_kg.ravel().astype(np.float32))  # fmt: skip
+    dist, per_m, covered = course(res, (len(genes), k), distance_m)
+    return dist, per_m, covered, res, wall
+
+
 def per_metre(total, dist):
     """`total` (a Result field) per metre of `dist`, reshaped like it (NaN under load.py's
     MIN_DISTANCE_M)."""

@@ -21,13 +21,9 @@ from pathlib import Path
 import jax
 import jax.numpy as jnp
 import numpy as np
+from _run import load_course, save_genome, screen_key, walks
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "experiments"))
-
-import load as L  # noqa: E402
-from _run import course, save_genome, walks  # noqa: E402
-
-from tangojax import body, genome  # noqa: E402
+from tangojax import body, genome
 
 p = argparse.ArgumentParser()
 p.add_argument("--base", default="results/champion.npz")
@@ -77,11 +73,7 @@ fell_v = (np.asarray(rv.fell) | np.asarray(rv.diverged)).reshape(n, nv, nt)
 
 # load course: (blend, load)
 course_m, speed = 60.0, 0.25  # Fig. 6: 60 m pushed to 0.25 m/s, as load.py walks
-body_kg = np.array([L.C.body_mass_kg(g) for g in pop])
-load_kg = (np.asarray(a.loads)[None, :] / 100.0 * body_kg[:, None]).reshape(-1)
-k_l = jax.random.split(jax.random.PRNGKey(9), 1)[0]  # one key for every course walk
-rl, wall_l = walks(course_m / speed, meta, np.repeat(pop, 2, axis=0), k_l, speed, load_kg)
-_, per_m, covered = course(rl, (n, 2), course_m)
+_, per_m, covered, _, wall_l = load_course(meta, pop, a.loads, screen_key(), course_m, speed)
 ratio = per_m[:, 1] / per_m[:, 0]
 
 print(f"{n} blends: speeds {a.velocities} × {nt} × {a.seconds:g} s in {wall_v:.0f} s; "

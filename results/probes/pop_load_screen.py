@@ -17,13 +17,12 @@ import json
 import sys
 from pathlib import Path
 
-import jax
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "experiments"))
 
 import load as L  # noqa: E402
-from _run import course, latest_population, per_metre, save_genome, walks  # noqa: E402
+from _run import latest_population, load_course, per_metre, save_genome, screen_key  # noqa: E402
 
 p = argparse.ArgumentParser()
 p.add_argument("runs", nargs="+")
@@ -35,16 +34,14 @@ p.add_argument("--top", type=int, default=8)
 p.add_argument("--out", default=str(Path(__file__).with_name("pop_load_screen.json")))
 a = p.parse_args()
 seconds = a.distance / a.velocity
-key = jax.random.split(jax.random.PRNGKey(a.seed), 1)[0]
+key = screen_key(a.seed)
 report = {"command": "python results/probes/pop_load_screen.py " + " ".join(sys.argv[1:]),
           "seed": a.seed, "loads_pct": a.loads, "seconds": seconds, "runs": {}}  # fmt: skip
 for run in map(Path, a.runs):
     gen, pop, ga_cfg, meta = latest_population(run)  # pop: (islands · pop, genes)
     body_kg = np.array([L.C.body_mass_kg(g) for g in pop])
     n, k = len(pop), len(a.loads)
-    load_kg = (np.asarray(a.loads)[None, :] / 100.0 * body_kg[:, None]).astype(np.float32)
-    res, wall = walks(seconds, meta, np.repeat(pop, k, axis=0), key, a.velocity, load_kg.ravel())
-    dist, per_m, covered = course(res, (n, k), a.distance)
+    dist, per_m, covered, res, wall = load_course(meta, pop, a.loads, key, a.distance, a.velocity)
     fell = np.asarray(res.fell).reshape(n, k)
     ratio = per_m[:, -1] / per_m[:, 0]
     # the same walks priced by the motors' cap (sim.Result.torque_cap_integral_nms, session 23)

@@ -24,13 +24,9 @@ from pathlib import Path
 
 import jax
 import numpy as np
+from _run import load_course, save_genome, screen_key, walks
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "experiments"))
-
-import load as L  # noqa: E402
-from _run import course, save_genome, walks  # noqa: E402
-
-from tangojax import genome, operators  # noqa: E402
+from tangojax import genome, operators
 
 p = argparse.ArgumentParser()
 p.add_argument("--start", required=True, help="genome file the climb starts from")
@@ -57,7 +53,6 @@ parent, meta = genome.load(a.start)
 parent = np.asarray(parent, np.float32)
 speeds = np.asarray(a.speeds, np.float32)
 loads_pct = np.float32([0.0, 200.0])
-course_key = jax.random.split(jax.random.PRNGKey(9), 1)[0]  # pop_load_screen.py's course
 course_m, course_v = 60.0, 0.25
 n, s, t = a.mutants + 1, len(speeds), a.trials
 
@@ -69,11 +64,7 @@ def score(cands, it):
                    np.tile(np.asarray(keys), (n * s, 1)), np.tile(np.repeat(speeds, t), n),
                    np.zeros(n * s * t, np.float32))  # fmt: skip
     fell = (np.asarray(rv.fell) | np.asarray(rv.diverged)).reshape(n, s, t)
-    body_kg = np.array([L.C.body_mass_kg(g) for g in cands])
-    load_kg = (loads_pct[None, :] / 100.0 * body_kg[:, None]).astype(np.float32)
-    rl, wl = walks(course_m / course_v, meta, np.repeat(cands, 2, axis=0), course_key, course_v,
-                   load_kg.ravel())  # fmt: skip
-    _, per_m, covered = course(rl, (n, 2), course_m)
+    _, per_m, covered, _, wl = load_course(meta, cands, loads_pct, screen_key(), course_m, course_v)
     return fell, per_m[:, 1] / per_m[:, 0], covered.all(axis=1), wv + wl
 
 
