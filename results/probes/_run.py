@@ -47,6 +47,18 @@ def _rollout(cfg: sim.SimConfig):
     return sim.make_batched_rollout(cfg)
 
 
+def speed_grid(seconds: float, meta: dict, genes, speeds_m_s, keys):
+    """Every genome (n, genes) pushed to every speed (s,) with every key (t, 2), unloaded, for
+    `seconds`, in ONE batched call. Returns (fell or diverged (n, s, t), host sim.Result of the
+    walks flat in (n, s, t) order, wall s)."""
+    genes, keys = np.asarray(genes, np.float32), np.asarray(keys)
+    n, s, t = len(genes), len(speeds_m_s), len(keys)
+    res, wall = walks(seconds, meta, np.repeat(genes, s * t, axis=0), np.tile(keys, (n * s, 1)),
+                      np.tile(np.repeat(np.asarray(speeds_m_s, np.float32), t), n),
+                      np.zeros(n * s * t, np.float32))  # fmt: skip
+    return (np.asarray(res.fell) | np.asarray(res.diverged)).reshape(n, s, t), res, wall
+
+
 def save_genome(path, genes, meta: dict, **provenance):
     """genome.save of `genes` with `meta`'s scalar entries (a genome file's metadata) and
     `provenance`, which replaces a same-named entry: a blend of a blend, a screen of a screened

@@ -19,9 +19,8 @@ import sys
 from pathlib import Path
 
 import jax
-import jax.numpy as jnp
 import numpy as np
-from _run import load_course, save_genome, screen_key, walks
+from _run import load_course, save_genome, screen_key, speed_grid
 
 from tangojax import body, genome
 
@@ -62,14 +61,10 @@ pop = np.asarray(blends, np.float32)  # (blends, genes)
 n = len(pop)
 
 
-# speeds: (blend, speed, trial) flattened
-nv, nt = len(a.velocities), a.trials
+# speeds: (blend, speed, trial)
+nt = a.trials
 keys = jax.random.split(jax.random.PRNGKey(a.seed), nt)
-g_v = np.repeat(pop, nv * nt, axis=0)
-k_v = jnp.tile(keys, (n * nv, 1))
-s_v = np.tile(np.repeat(np.asarray(a.velocities), nt), n)
-rv, wall_v = walks(a.seconds, meta, g_v, k_v, s_v, np.zeros(len(g_v)))
-fell_v = (np.asarray(rv.fell) | np.asarray(rv.diverged)).reshape(n, nv, nt)
+fell_v, _, wall_v = speed_grid(a.seconds, meta, pop, a.velocities, keys)
 
 # load course: (blend, load)
 course_m, speed = 60.0, 0.25  # Fig. 6: 60 m pushed to 0.25 m/s, as load.py walks

@@ -21,10 +21,7 @@ from pathlib import Path
 
 import jax
 import numpy as np
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from _run import latest_population, save_genome, walks  # noqa: E402
+from _run import latest_population, save_genome, speed_grid
 
 p = argparse.ArgumentParser()
 p.add_argument("pairs", nargs="+", metavar="RUN=SCREEN")
@@ -59,11 +56,7 @@ for pair in a.pairs:
     idx = np.asarray(entry["ranked"], int)  # the carriers, cheapest first
     rows = {r["index"]: r for r in entry["rows"]}
     n, s, t = len(idx), len(speeds), a.trials
-    genes = np.repeat(pop[idx], s * t, axis=0)  # (n · s · t, genes)
-    sp = np.tile(np.repeat(speeds, t), n)
-    ks = np.tile(np.asarray(keys), (n * s, 1))
-    res, wall = walks(a.seconds, meta, genes, ks, sp, np.zeros(n * s * t, np.float32))
-    fell = (np.asarray(res.fell) | np.asarray(res.diverged)).reshape(n, s, t)
+    fell, res, wall = speed_grid(a.seconds, meta, pop[idx], speeds, keys)
     up_s = np.asarray(res.seconds_walked).reshape(n, s, t)
     v = np.asarray(res.distance_m).reshape(n, s, t) / np.maximum(up_s, 1e-9)
     falls = fell.sum(axis=(1, 2))

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import jax
 import numpy as np
-from _run import load_course, save_genome, screen_key, walks
+from _run import load_course, save_genome, screen_key, speed_grid
 
 from tangojax import genome, operators
 
@@ -60,10 +60,7 @@ n, s, t = a.mutants + 1, len(speeds), a.trials
 def score(cands, it):
     """(falls (n,), ratio (n,), covered (n,)) of candidates (n, genes) in iteration `it`."""
     keys = jax.random.split(jax.random.fold_in(jax.random.PRNGKey(a.seed), it), t)
-    rv, wv = walks(a.seconds, meta, np.repeat(cands, s * t, axis=0),
-                   np.tile(np.asarray(keys), (n * s, 1)), np.tile(np.repeat(speeds, t), n),
-                   np.zeros(n * s * t, np.float32))  # fmt: skip
-    fell = (np.asarray(rv.fell) | np.asarray(rv.diverged)).reshape(n, s, t)
+    fell, _, wv = speed_grid(a.seconds, meta, cands, speeds, keys)
     _, per_m, covered, _, wl = load_course(meta, cands, loads_pct, screen_key(), course_m, course_v)
     return fell, per_m[:, 1] / per_m[:, 0], covered.all(axis=1), wv + wl
 
