@@ -23,6 +23,7 @@ from tangojax.cli import Parser, fail  # noqa: E402
 
 PROG = "report.py"
 SCRIPTS = ("gait", "velocity", "noise", "load")
+TARGET_SPEEDS_M_S = (0.1, 0.2, 0.3)  # #10's pushes, both ways
 CAPTIONS = {
     "gait.png": "Fig. 3 — gait walking forward (top) and backward (bottom)",
     "gait.gif": "Fig. 3 — animation of both walks",
@@ -66,7 +67,7 @@ def velocity_rows(d: dict) -> list[tuple]:
     pts = ", ".join(
         f"{c['desired_m_s']:+g}→{c['mean_abs_actual_m_s']:.2f}"
         for c in d["sweep"]
-        if any(abs(abs(c["desired_m_s"]) - v) < 1e-6 for v in (0.1, 0.2, 0.3))
+        if _at(c["desired_m_s"], TARGET_SPEEDS_M_S)
     )
     s = d["summary"]
     rows = [
@@ -74,8 +75,8 @@ def velocity_rows(d: dict) -> list[tuple]:
             "Fig. 4 left: \\|v\\| vs desired v",
             "a valley: \\|v\\| grows with the push both ways, ≈ 0 near 0",
             f"RMS \\|\\|v\\|−\\|v_d\\|\\| {s['rms_abs_velocity_error_m_s']:.3f} m/s; "
-            f"{pts or 'no ±0.1–0.3 points'}; fell {100 * s['fell_fraction']:.0f} %; mean push "
-            f"{sum(c['mean_push_force_n'] for c in d['sweep']) / len(d['sweep']):.0f} N",
+            f"{pts or 'no ±0.1–0.3 points'}; {fall_note(d['sweep'], s['fell_fraction'])}; "
+            f"mean push {sum(c['mean_push_force_n'] for c in d['sweep']) / len(d['sweep']):.0f} N",
         )
     ]
     timing = "; ".join(
@@ -85,6 +86,23 @@ def velocity_rows(d: dict) -> list[tuple]:
     )
     rows.append(("Fig. 4 right: foot timing", "contact timing changes with speed", timing))
     return rows
+
+
+def _at(v: float, speeds) -> bool:
+    return any(abs(abs(v) - s) < 1e-6 for s in speeds)
+
+
+def fall_note(sweep: list[dict], fell_fraction: float) -> str:
+    """Where the walks fell: the sweep's share overall says little, since it spans speeds
+    outside #10's targets (0 and ±0.1–0.3 m/s), so those are counted apart."""
+    falls = [(c["desired_m_s"], sum(w["fell"] for w in c["walks"]), len(c["walks"])) for c in sweep]
+    target = [(n, k) for v, n, k in falls if _at(v, (0.0,) + TARGET_SPEEDS_M_S)]
+    where = ", ".join(f"{v:+g} ({n}/{k})" for v, n, k in falls if n)
+    return (
+        f"fell {100 * fell_fraction:.0f} % of the walks over {falls[0][0]:+g}…{falls[-1][0]:+g}"
+        f" m/s, {sum(n for n, _ in target)} of {sum(k for _, k in target)} at 0 and ±0.1–0.3"
+        + (f"; falls at {where}" if where else "")
+    )
 
 
 def noise_rows(d: dict) -> list[tuple]:

@@ -210,6 +210,25 @@ def test_load_splits_each_walk_by_joint_with_its_total():
     assert report.joint_rows({}, first, last) == []
 
 
+def test_velocity_row_counts_the_falls_at_the_targets_apart():
+    """REPORT's Fig. 4 row: the sweep's fall share, then #10's speeds (0, ±0.1–0.3) apart."""
+    walk = lambda fell: {"fell": fell}  # noqa: E731
+    falls = {-0.4: 2, -0.3: 1, 0.0: 0, 0.05: 3, 0.2: 0}
+    sweep = [
+        {"desired_m_s": v, "walks": [walk(i < n) for i in range(4)], "mean_abs_actual_m_s": abs(v),
+         "mean_push_force_n": 10.0}
+        for v, n in falls.items()
+    ]  # fmt: skip
+    d = {"sweep": sweep, "summary": {"rms_abs_velocity_error_m_s": 0.0, "fell_fraction": 0.3},
+         "timing": []}  # fmt: skip
+    cell = report.velocity_rows(d)[0][2]
+    assert "-0.3→0.30, +0.2→0.20;" in cell  # only #10's pushes are listed
+    assert "fell 30 % of the walks over -0.4…+0.2 m/s, 1 of 12 at 0 and ±0.1–0.3" in cell
+    assert "falls at -0.4 (2/4), -0.3 (1/4), +0.05 (3/4); mean push 10 N" in cell
+    sweep[1]["walks"] = [walk(False)] * 4
+    assert "0 of 12 at 0" in report.fall_note(sweep, 0.25)
+
+
 def test_load_resumes_a_run(tmp_path):
     """--run: continue a tango.py run (sphere problem, walk-sized genome), walk its champion."""
     import tango
