@@ -75,7 +75,7 @@ def velocity_rows(d: dict) -> list[tuple]:
             "Fig. 4 left: \\|v\\| vs desired v",
             "a valley: \\|v\\| grows with the push both ways, ≈ 0 near 0",
             f"RMS \\|\\|v\\|−\\|v_d\\|\\| {s['rms_abs_velocity_error_m_s']:.3f} m/s; "
-            f"{pts or 'no ±0.1–0.3 points'}; {fall_note(d['sweep'], s['fell_fraction'])}; "
+            f"{pts or 'no ±0.1–0.3 points'}; {fall_note(d['sweep'])}; "
             f"mean push {sum(c['mean_push_force_n'] for c in d['sweep']) / len(d['sweep']):.0f} N",
         )
     ]
@@ -92,14 +92,15 @@ def _at(v: float, speeds) -> bool:
     return any(abs(abs(v) - s) < 1e-6 for s in speeds)
 
 
-def fall_note(sweep: list[dict], fell_fraction: float) -> str:
+def fall_note(sweep: list[dict]) -> str:
     """Where the walks fell: the sweep's share overall says little, since it spans speeds
     outside #10's targets (0 and ±0.1–0.3 m/s), so those are counted apart."""
     falls = [(c["desired_m_s"], sum(w["fell"] for w in c["walks"]), len(c["walks"])) for c in sweep]
     target = [(n, k) for v, n, k in falls if _at(v, (0.0,) + TARGET_SPEEDS_M_S)]
     where = ", ".join(f"{v:+g} ({n}/{k})" for v, n, k in falls if n)
+    fell_pct = 100 * sum(n for _, n, _ in falls) / sum(k for _, _, k in falls)
     return (
-        f"fell {100 * fell_fraction:.0f} % of the walks over {falls[0][0]:+g}…{falls[-1][0]:+g}"
+        f"fell {fell_pct:.0f} % of the walks over {falls[0][0]:+g}…{falls[-1][0]:+g}"
         f" m/s, {sum(n for n, _ in target)} of {sum(k for _, k in target)} at 0 and ±0.1–0.3"
         + (f"; falls at {where}" if where else "")
     )

@@ -226,7 +226,7 @@ def test_velocity_row_counts_the_falls_at_the_targets_apart():
     assert "fell 30 % of the walks over -0.4…+0.2 m/s, 1 of 12 at 0 and ±0.1–0.3" in cell
     assert "falls at -0.4 (2/4), -0.3 (1/4), +0.05 (3/4); mean push 10 N" in cell
     sweep[1]["walks"] = [walk(False)] * 4
-    assert "0 of 12 at 0" in report.fall_note(sweep, 0.25)
+    assert "0 of 12 at 0" in report.fall_note(sweep)
 
 
 def test_load_resumes_a_run(tmp_path):
