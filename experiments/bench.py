@@ -170,6 +170,9 @@ def parse(argv):
         default=10,
         help="steps per rollout in --find-max runs (memory does not grow with steps; default 10)",
     )
+    a("--cpu-devices", type=positive_int, default=None, metavar="N",
+      help="on a CPU: N XLA CPU devices (jax_num_cpu_devices), the generation's walks split "
+      "over them as tango.py --cpu-devices does (default: JAX's one)")  # fmt: skip
     a("--fast-compile", action="store_true",
       help="set jax_disable_most_optimizations: faster XLA compiles for smoke tests; run "
       "times are then NOT representative")  # fmt: skip
@@ -414,9 +417,20 @@ def run_generation(args, base) -> dict:
     from tangojax import fitness, ga
 
     gcfg, ecfg, state = _ga_setup(args, base)
+    mesh = None
+    if (args.cpu_devices or 1) > 1 and jax.default_backend() == "cpu":
+        from tangojax import shard
+
+        mesh = shard.make_mesh(args.cpu_devices)
+        state = shard.put_replicated(state, mesh)  # the GA state whole on every device
+    devices = 1 if mesh is None else mesh.size
     _log(f"generation: {args.islands}×{args.pop}, {args.gen_rollouts} walks of "
-         f"{args.episode_steps} steps")  # fmt: skip
-    step = ga.make_step(gcfg, raw_key_fitness(fitness.make_fitness_fn(ecfg, base)))
+         f"{args.episode_steps} steps on {devices} device(s)")  # fmt: skip
+    fit = raw_key_fitness(fitness.make_fitness_fn(ecfg, base, mesh))
+    if mesh is None:
+        step = ga.make_step(gcfg, fit)
+    else:  # outputs pinned replicated, as tangojax.evolve does, so the state can go round again
+        step = jax.jit(ga.make_step(gcfg, fit, jit=False), out_shardings=shard.replicated(mesh))
     compiled, trace_s, compile_s = _aot(step, state)
     for _ in range(args.warmup):
         state, _ = jax.block_until_ready(compiled(state))
@@ -438,6 +452,7 @@ def run_generation(args, base) -> dict:
         "rollouts": args.gen_rollouts,
         "episode_seconds": args.episode_seconds,
         "episode_steps": args.episode_steps,
+        "devices": devices,
         "trace_s": trace_s,
         "compile_s": compile_s,
         "generation_s": times,
@@ -760,7 +775,8 @@ def markdown(rep: dict) -> str:
         lines += [
             "## One GA generation", "",
             f"{g['islands']} islands × {g['pop']}, {g['walks_per_individual']} walks each = "
-            f"{g['rollouts']} rollouts × {g['episode_steps']} steps ({g['episode_seconds']} s).",
+            f"{g['rollouts']} rollouts × {g['episode_steps']} steps ({g['episode_seconds']} s) "
+            f"on {g.get('devices', 1)} device(s).",
             "",
             "| compile s | generation s (mean) | min | steps/s | "
             f"{g['project_generations']} generations | peak MiB |",
@@ -828,6 +844,11 @@ def main(argv=None) -> int:
         fail(PROG, f"argument --out: cannot write to {str(args.out.parent)!r} ({e})")
     import jax
 
+    if args.cpu_devices is not None:
+        try:  # before any JAX operation starts the backends
+            jax.config.update("jax_num_cpu_devices", args.cpu_devices)
+        except RuntimeError as e:
+            fail(PROG, f"argument --cpu-devices: {str(e).splitlines()[0]}")
     if args.fast_compile:
         try:
             jax.config.update("jax_disable_most_optimizations", True)

@@ -509,6 +509,15 @@ def build_parser() -> argparse.ArgumentParser:
         "devices; README: More than one GPU)",
     )
     a(
+        "--cpu-devices",
+        type=_positive_int,
+        default=None,
+        metavar="N",
+        help="on a CPU, split the walks over N XLA CPU devices, one per core (JAX gives a CPU "
+        "one device, which runs a generation's walks on about one core); results agree with one "
+        "device to float rounding (README: More than one GPU)",
+    )
+    a(
         "--coordinator",
         type=_host_port,
         default=None,
@@ -519,6 +528,22 @@ def build_parser() -> argparse.ArgumentParser:
     a("--num-processes", type=_positive_int, default=None, help="several hosts: process count")
     a("--process-id", type=_nonneg_int, default=None, help="several hosts: this process, 0..N-1")
     return p
+
+
+def _set_cpu_devices(args) -> None:
+    """jax_num_cpu_devices from --cpu-devices: only before JAX has started its backends."""
+    if args.cpu_devices is None:
+        return
+    import jax
+
+    try:
+        jax.config.update("jax_num_cpu_devices", args.cpu_devices)
+    except RuntimeError:  # a caller in this process already ran JAX (tests, notebooks)
+        if len(jax.devices("cpu")) != args.cpu_devices:
+            raise UsageError(
+                "argument --cpu-devices: JAX has already started in this process with "
+                f"{len(jax.devices('cpu'))} CPU device(s); pass it before anything runs JAX"
+            ) from None
 
 
 def _start_distributed(args) -> None:
@@ -705,7 +730,8 @@ def _prepare_out(args) -> Path:
 def main(argv: list[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
-        _start_distributed(args)  # before anything touches a device
+        _set_cpu_devices(args)  # both before anything touches a device
+        _start_distributed(args)
         mesh = _mesh(args)
         cfg = _ga_config(args)
         fitness_fn, select_fn, num_genes, run_meta, eval_dict = _problem(args, mesh)
@@ -771,6 +797,10 @@ def main(argv: list[str] | None = None) -> int:
         hint = "hint: running on CPU; a GPU (jax[cuda12]) is far faster"
         if args.problem == "biped":
             hint += ", or lower --trials / --episode-seconds / --pop for a quicker look"
+        import os
+
+        if mesh is None and (os.cpu_count() or 1) > 1:
+            hint += f"; --cpu-devices {os.cpu_count()} runs the walks on all {os.cpu_count()} cores"
         say(hint)
 
     champion_meta = {

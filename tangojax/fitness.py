@@ -286,7 +286,9 @@ def _walker(cfg: EvalConfig, base_model, mesh):
         return sim.rollout(model, s, scfg)[0]
 
     def walks(sc):
-        return shard.map_batch(walk, sc, mesh, m) if sharded else sim.map_walks(walk, sc, m)
+        if sharded:  # each device's slice in CPU-sized sub-batches too (sim.CPU_WALK_CHUNK)
+            return shard.map_batch(walk, sc, mesh, m, local_map=sim.map_walks)
+        return sim.map_walks(walk, sc, m)
 
     if cfg.longest_seconds() > cfg.episode_seconds:  # static: equal walks keep their order
         return by_duration(walks)

@@ -2,7 +2,8 @@
 
 One 1-D mesh (axis `AXIS`) holds the devices. Only the (individual × trial × direction) walks
 are split over it: `map_batch` pads the flat batch to a multiple of the mesh size (repeating a
-valid walk), runs `vmap(fn)` on each device's slice under `shard_map` (no communication inside:
+valid walk), runs `vmap(fn)` (or a `local_map`, e.g. the CPU's sub-batches of
+`tangojax.sim.map_walks`) on each device's slice under `shard_map` (no communication inside:
 every walk is independent), gathers the results and drops the padding. Everything else (the GA
 state, breeding, the per-individual reduction) stays replicated, so a generation is still one
 compiled step and the only traffic is that gather.
@@ -163,16 +164,23 @@ def put_replicated(tree, mesh: Mesh):
     return jax.tree.map(put, tree)
 
 
-def map_batch(fn, batch, mesh: Mesh, *args):
+def map_batch(fn, batch, mesh: Mesh, *args, local_map=None):
     """`vmap(fn, (0, None, ...))(batch, *args)` with the batch (axis 0) split over the mesh.
 
     Pads to a multiple of the mesh size, runs each device's slice under `shard_map`, gathers
     and drops the padding; the result is replicated. Call inside jit. Arrays `fn` needs whole
     go in `args` (replicated), not in a closure: inside `shard_map` a closed-over array keeps
-    its mesh sharding, which indexing then trips over.
+    its mesh sharding, which indexing then trips over. `local_map(fn, slice, *args)` maps `fn`
+    over one device's slice instead of vmap (`tangojax.sim.map_walks`: sub-batches on a CPU).
     """
     padded, n = pad_to_multiple(batch, mesh.size)
-    vfn = jax.vmap(fn, in_axes=(0,) + (None,) * len(args))
+    if local_map is None:
+        vfn = jax.vmap(fn, in_axes=(0,) + (None,) * len(args))
+    else:
+
+        def vfn(b, *a):
+            return local_map(fn, b, *a)
+
     specs = (P(AXIS),) + (P(),) * len(args)
     # check_vma off: MJX's lax.cond branches mix per-device and replicated values, which the
     # checker refuses; nothing inside communicates, so there is nothing for it to protect.

@@ -12,7 +12,8 @@ ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "experiments" / "bench.py"
 TINY = ["--sizes", "4", "--steps", "20", "--episode-seconds", "0.1", "--cpu-rollouts", "4",
         "--cpu-steps", "20", "--generations", "1", "--trials", "1", "--islands", "2", "--pop", "2",
-        "--repeats", "1", "--cpu-threads", "2", "--fast-compile"]  # fmt: skip
+        "--repeats", "1", "--cpu-threads", "2", "--fast-compile",
+        "--cpu-devices", "2"]  # fmt: skip
 ROW_KEYS = {"rollouts", "steps", "trace_s", "compile_s", "run_s", "run_s_mean", "run_s_min",
             "steps_per_s", "peak_bytes_in_use", "compiled_bytes"}  # fmt: skip
 # One worker builds the module's `report` (a ~60 s bench run); split over two, each built its own.
@@ -55,6 +56,8 @@ def test_generation(report):
     assert len(g["generation_s"]) == 1 and g["generation_s_mean"] > 0 and g["compile_s"] > 0
     assert g["projected_run_s"] == pytest.approx(800 * g["generation_s_mean"])
     assert g["steps_per_s"] > 0 and "projected_run_h" in g
+    # --cpu-devices 2: the generation's walks split over 2 CPU devices
+    assert g["devices"] == 2 and report[0]["environment"]["device_count"] == 2
 
 
 def test_native(report):
@@ -82,6 +85,7 @@ def test_markdown(report):
     for title in ("Physics only", "Full evaluation", "One GA generation", "Native MuJoCo",
                   "JAX vs native", "--fast-compile"):  # fmt: skip
         assert title in md, title
+    assert "(0.1 s) on 2 device(s)." in md
     assert report[0]["find_max"] is None and report[0]["total_s"] > 0
 
 
@@ -98,6 +102,7 @@ def test_markdown(report):
         (["--episode-seconds", "0.001"], "--episode-seconds"),
         (["--out", "bench.txt"], "--out"),
         (["--find-max", "--max-rollouts", "4"], "--max-rollouts"),
+        (["--cpu-devices", "0"], "--cpu-devices"),
     ],
 )
 def test_bad_input(args, flag, capsys):
@@ -109,11 +114,23 @@ def test_bad_input(args, flag, capsys):
     assert len(err.splitlines()) == 1 and flag in err, err
 
 
+def test_cpu_devices_after_jax_started_is_one_line(tmp_path, capsys):
+    import jax
+
+    assert len(jax.devices("cpu")) == 1  # this process has run JAX: too late to ask for 2
+    out = tmp_path / "bench.json"
+    with pytest.raises(SystemExit) as e:
+        _bench().main(["--out", str(out), *TINY])
+    err = capsys.readouterr().err.strip()
+    assert e.value.code == 2 and len(err.splitlines()) == 1 and "--cpu-devices" in err, err
+    assert not out.exists()
+
+
 FLAGS = ("--out --sections --sizes --steps --repeats --warmup --iterations --ls-iterations "
          "--unroll --seed --islands --pop --trials --episode-seconds --generations "
          "--project-generations --cpu-rollouts --cpu-steps --cpu-threads --cpu-methods "
          "--cpu-early-exit --find-max --max-rollouts --find-max-steps "
-         "--fast-compile").split()  # fmt: skip
+         "--fast-compile --cpu-devices").split()  # fmt: skip
 
 
 def test_help_lists_every_flag(capsys):

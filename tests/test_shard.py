@@ -106,9 +106,12 @@ def _load_tango():
         (["--coordinator", "host:1234"], "--num-processes"),
         (["--coordinator", "nohost"], "--coordinator"),
         (["--coordinator", "h:1", "--num-processes", "2", "--process-id", "2"], "--process-id"),
+        (["--cpu-devices", "0"], "--cpu-devices"),
+        (["--cpu-devices", "2"], "--cpu-devices"),  # JAX has already started here, with 1
     ],
 )
 def test_bad_device_flags_are_one_line_and_create_nothing(tmp_path, capsys, args, flag):
+    assert len(jax.devices("cpu")) == 1  # JAX has started, so --cpu-devices comes too late
     out = tmp_path / "new"
     rc = _load_tango().main(["--problem", "sphere", "--out", str(out), *args])
     err = capsys.readouterr().err.strip().splitlines()
@@ -127,12 +130,19 @@ MAP_BATCH = textwrap.dedent(
     w = shard.put_replicated(jnp.array([0.5, -1.0, 2.0]), mesh)
     f = lambda b, w: {"y": jnp.tanh(b["x"] @ w) + jax.random.uniform(b["k"]), "i": 2 * b["i"]}
     run = jax.jit(lambda b, w: shard.map_batch(f, b, mesh, w))
+    # each device's slice in sub-batches of 2 (tangojax.fitness passes sim.map_walks so): 9
+    # rows pad to 12, 3 per device = a sub-batch of 2 and a remainder of 1
+    by2 = lambda fn, s, *a: jax.lax.map(lambda r: fn(r, *a), s, batch_size=2)
+    run2 = jax.jit(lambda b, w: shard.map_batch(f, b, mesh, w, local_map=by2))
     for n in (1, 3, 4, 6, 9):
         b = {"x": jnp.linspace(0, 1, 3 * n).reshape(n, 3), "i": jnp.arange(n),
              "k": jax.random.split(jax.random.key(n), n)}
-        got, want = run(b, w), jax.vmap(f, (0, None))(b, w)
+        got, got2, want = run(b, w), run2(b, w), jax.vmap(f, (0, None))(b, w)
         assert all(np.array_equal(got[k], want[k]) for k in want), n
         assert got["y"].shape == (n,) and got["y"].sharding.is_fully_replicated, n
+        assert np.array_equal(got2["i"], want["i"]), n  # every row back in its place
+        assert np.allclose(got2["y"], want["y"], rtol=1e-6, atol=0), n
+        assert got2["y"].sharding.is_fully_replicated, n
     print("ok")
     """
 )
@@ -147,16 +157,18 @@ def test_map_batch_pads_shards_and_gathers_on_4_devices():
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
     """a: 1 device, 2 generations. b: 4 devices, 1 generation, then --resume on 1 device.
-    c: 4 devices (the default: all), 2 generations. Pairs run side by side."""
+    c: 4 devices (the default: all), 2 generations. Pairs run side by side. b and c get their
+    4 devices from tango.py's --cpu-devices, not from XLA_FLAGS."""
     base = tmp_path_factory.mktemp("shard")
     a, b, c, cache = base / "a", base / "b", base / "c", base / "jax_cache"
+    four = ["--cpu-devices", 4]
     out_a, out_b = _wait(
         _spawn([*BIPED, "--generations", 2, "--out", a], 1, cache),
-        _spawn([*BIPED, "--generations", 1, "--out", b, "--devices", 4], 4, cache),
+        _spawn([*BIPED, "--generations", 1, "--out", b, "--devices", 4, *four], 1, cache),
     )
     out_b2, out_c = _wait(  # the compile cache now holds both steps
         _spawn([*BIPED, "--generations", 2, "--out", b, "--resume"], 1, cache),
-        _spawn([*BIPED, "--generations", 2, "--out", c], 4, cache),
+        _spawn([*BIPED, "--generations", 2, "--out", c, *four], 1, cache),
     )
     return {"a": (a, out_a), "b": (b, out_b), "b2": (b, out_b2), "c": (c, out_c)}
 
