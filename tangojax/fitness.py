@@ -291,17 +291,22 @@ def _walker(cfg: EvalConfig, base_model, mesh):
         return sim.map_walks(walk, sc, m)
 
     if cfg.longest_seconds() > cfg.episode_seconds:  # static: equal walks keep their order
-        return by_duration(walks)
+        return by_duration(walks, mesh.size if sharded else 1)
     return walks
 
 
-def by_duration(walks):
+def by_duration(walks, devices: int = 1):
     """`walks` run on the scenarios sorted by `duration_s`, its results put back in their order:
     the CPU's sub-batches (`sim.map_walks`) each last as long as their longest walk, so the
-    long walks go together and the short ones do not wait for them."""
+    long walks go together and the short ones do not wait for them. With `devices` > 1 dealt
+    out round-robin (when they divide the batch), so that each device's contiguous slice
+    (`shard.map_batch`) is sorted and holds its share of the long walks, not all of them."""
 
     def sorted_walks(sc):
         order = jnp.argsort(sc.duration_s, stable=True)
+        n = order.shape[0]
+        if devices > 1 and n % devices == 0:  # static shapes
+            order = order.reshape(n // devices, devices).T.reshape(n)
         res = walks(jax.tree.map(lambda a: a[order], sc))
         back = jnp.argsort(order)
         return jax.tree.map(lambda a: a[back], res)

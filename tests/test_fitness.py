@@ -333,6 +333,13 @@ def test_by_duration_sorts_the_walks_and_puts_the_results_back():
     out = fitness.by_duration(walks)(sc)
     np.testing.assert_array_equal(out, np.asarray(sc.load_kg) * 10.0 + np.asarray(sc.duration_s))
     assert np.all(np.diff(seen[0]) >= 0) and seen[0][-1] == np.float32(0.5)  # long ones last
+    # 2 devices: each half (one device's slice) sorted, with half of the long walks
+    out2 = fitness.by_duration(walks, devices=2)(sc)
+    np.testing.assert_array_equal(out2, out)
+    halves = seen[1].reshape(2, -1)
+    assert np.all(np.diff(halves, axis=1) >= 0)
+    long = int((seen[0] == np.float32(0.5)).sum())
+    assert long > 0 and (halves == np.float32(0.5)).sum(1).tolist() == [long // 2] * 2
 
 
 def test_bad_config_is_refused():
