@@ -3,7 +3,8 @@
 # From the repo root on the device, with carry [".whl", "runs/<RUN>"]:
 #   L=520 RUN=g4 bash results/gpu_run/next_chunk.sh     # G4 680 -> 800 (then G4=1000 for §5.3)
 #   L=560 RUN=g1 bash results/gpu_run/next_chunk.sh     # G1 800 -> 1000: §5.3's 200 extra
-#     generations after G1's 800 (session 27; G1's own settings, which predate A's)
+#     generations after G1's 800 (session 27; G1's own settings, which predate A's); done on
+#     the CPU in sessions 27-29, so G1 is at 1000 (a higher G1= would go on past the protocol)
 #   L=520 RUN=g6 bash results/gpu_run/next_chunk.sh     # G6 (loads up to 200 %) from 30
 #   L=520 RUN=g7 bash results/gpu_run/next_chunk.sh     # G7 (loads up to 180 %) from 30
 #   L=520 RUN=g8 bash results/gpu_run/next_chunk.sh     # G8: G6 with --fitness-units unloaded
