@@ -845,10 +845,12 @@ def main(argv=None) -> int:
     import jax
 
     if args.cpu_devices is not None:
+        from tangojax import shard
+
         try:  # before any JAX operation starts the backends
-            jax.config.update("jax_num_cpu_devices", args.cpu_devices)
-        except RuntimeError as e:
-            fail(PROG, f"argument --cpu-devices: {str(e).splitlines()[0]}")
+            shard.set_cpu_devices(args.cpu_devices)
+        except ValueError as e:
+            fail(PROG, f"argument --cpu-devices: {e}")
     if args.fast_compile:
         try:
             jax.config.update("jax_disable_most_optimizations", True)

@@ -534,16 +534,12 @@ def _set_cpu_devices(args) -> None:
     """jax_num_cpu_devices from --cpu-devices: only before JAX has started its backends."""
     if args.cpu_devices is None:
         return
-    import jax
+    from tangojax import shard
 
     try:
-        jax.config.update("jax_num_cpu_devices", args.cpu_devices)
-    except RuntimeError:  # a caller in this process already ran JAX (tests, notebooks)
-        if len(jax.devices("cpu")) != args.cpu_devices:
-            raise UsageError(
-                "argument --cpu-devices: JAX has already started in this process with "
-                f"{len(jax.devices('cpu'))} CPU device(s); pass it before anything runs JAX"
-            ) from None
+        shard.set_cpu_devices(args.cpu_devices)
+    except ValueError as e:
+        raise UsageError(f"argument --cpu-devices: {e}") from None
 
 
 def _start_distributed(args) -> None:

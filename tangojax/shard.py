@@ -72,6 +72,18 @@ def is_writer() -> bool:
     return jax.process_index() == 0
 
 
+def set_cpu_devices(n: int) -> None:
+    """Ask JAX for `n` CPU devices (`jax_num_cpu_devices`), so that a CPU's walks can be split
+    over its cores like over GPUs. ValueError if JAX has already started with another count."""
+    try:
+        jax.config.update("jax_num_cpu_devices", int(n))
+    except RuntimeError:  # the backends are up (a caller in this process ran JAX)
+        have = len(jax.devices("cpu"))
+        if have != n:
+            raise ValueError(f"JAX has already started in this process with {have} CPU "
+                             "device(s); ask before anything runs JAX") from None  # fmt: skip
+
+
 def make_mesh(n_devices: int | None = None) -> Mesh:
     """1-D mesh over the first `n_devices` local devices of EVERY process (default: all).
 
