@@ -427,10 +427,9 @@ def run_generation(args, base) -> dict:
     _log(f"generation: {args.islands}×{args.pop}, {args.gen_rollouts} walks of "
          f"{args.episode_steps} steps on {devices} device(s)")  # fmt: skip
     fit = raw_key_fitness(fitness.make_fitness_fn(ecfg, base, mesh))
-    if mesh is None:
-        step = ga.make_step(gcfg, fit)
-    else:  # outputs pinned replicated, as tangojax.evolve does, so the state can go round again
-        step = jax.jit(ga.make_step(gcfg, fit, jit=False), out_shardings=shard.replicated(mesh))
+    # on a mesh the outputs are pinned replicated, as tangojax.evolve does, so the state goes round
+    pinned = None if mesh is None else shard.replicated(mesh)
+    step = jax.jit(ga.make_step(gcfg, fit, jit=False), out_shardings=pinned)
     compiled, trace_s, compile_s = _aot(step, state)
     for _ in range(args.warmup):
         state, _ = jax.block_until_ready(compiled(state))

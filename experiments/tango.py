@@ -795,8 +795,9 @@ def main(argv: list[str] | None = None) -> int:
             hint += ", or lower --trials / --episode-seconds / --pop for a quicker look"
         import os
 
-        if mesh is None and (os.cpu_count() or 1) > 1:
-            hint += f"; --cpu-devices {os.cpu_count()} runs the walks on all {os.cpu_count()} cores"
+        cores = os.cpu_count() or 1
+        if mesh is None and cores > 1:
+            hint += f"; --cpu-devices {cores} runs the walks on all {cores} cores"
         say(hint)
 
     champion_meta = {
