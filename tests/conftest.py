@@ -1,6 +1,8 @@
 """Shared, session-scoped fixtures: MJX compiles take 10–30 s on CPU, so build things once."""
 
 import os
+import shutil
+import tempfile
 
 os.environ.setdefault("JAX_PLATFORMS", "cpu")
 
@@ -9,6 +11,27 @@ import pytest  # noqa: E402
 from mujoco import mjx  # noqa: E402
 
 from tangojax import body, physics  # noqa: E402
+
+_CACHE_ENV = "JAX_COMPILATION_CACHE_DIR"
+
+
+def pytest_configure(config):
+    """One persistent XLA cache for the whole run: both xdist workers and every script a test
+    spawns compile some of the same functions, and on CPU each compile costs 10-30 s. The
+    controller makes a fresh folder before the workers start (they inherit the environment), so
+    nothing carries over between runs; a caller's own JAX_COMPILATION_CACHE_DIR is kept."""
+    if hasattr(config, "workerinput") or _CACHE_ENV in os.environ:
+        return
+    config._tangojax_cache = tempfile.mkdtemp(prefix="tangojax-test-xla-")
+    os.environ[_CACHE_ENV] = config._tangojax_cache
+    os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "1")
+    jax.config.update("jax_compilation_cache_dir", config._tangojax_cache)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
+
+
+def pytest_unconfigure(config):
+    if getattr(config, "_tangojax_cache", None):
+        shutil.rmtree(config._tangojax_cache, ignore_errors=True)
 
 
 @pytest.fixture(scope="session")
