@@ -1,7 +1,8 @@
 # The next GPU call (sessions 14-15). One run per call: three runs sharing one GPU made 0.26
 # generations/s together against 0.44 for one alone (results/EVOLUTION.md, session 14).
 # From the repo root on the device, with carry [".whl", "runs/<RUN>"]:
-#   L=520 RUN=g4 bash results/gpu_run/next_chunk.sh     # G4 680 -> 800 (then G4=1000 for §5.3)
+#   L=520 RUN=g4 bash results/gpu_run/next_chunk.sh     # G4: done at 1000 (the paper's 800, then
+#     §5.3's 200; 694 -> 1000 on an H100 in session 30), so this call only resumes at 1000 and stops
 #   L=560 RUN=g1 bash results/gpu_run/next_chunk.sh     # G1 800 -> 1000: §5.3's 200 extra
 #     generations after G1's 800 (session 27; G1's own settings, which predate A's); done on
 #     the CPU in sessions 27-29, so G1 is at 1000 (a higher G1= would go on past the protocol)
@@ -30,7 +31,7 @@ H="--generations 1000 --mutation 0.08 --mutation-prob 0.1 --mutation-decay 100 -
 case ${RUN:?set RUN=g1, g4, g6, g7, g8, g9, g10 or g11} in
   g1) A="--islands 2 --pop 50 --chunk 10 --checkpoint-every 10 --no-progress --standing-trials 2 --knee-pressure stance --knee-extend-rad-s 1 --max-flight-s 0.05"
       X="--generations ${G1:-1000} --seed 2 --init results/champion.npz --mutation 0.05 --mutation-decay 300" ;;
-  g4) X="--generations ${G4:-800} --seed 3 --init results/champion.npz --mutation 0.16 --mutation-prob 0.1 --mutation-decay 150 --max-load-pct 80" ;;
+  g4) X="--generations ${G4:-1000} --seed 3 --init results/champion.npz --mutation 0.16 --mutation-prob 0.1 --mutation-decay 150 --max-load-pct 80" ;;
   g6) X="$H --seed 6 --max-load-pct 200" ;;
   g7) X="$H --seed 7 --max-load-pct 180" ;;
   g8) X="$H --seed 8 --max-load-pct 200 --fitness-units unloaded" ;;
