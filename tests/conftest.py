@@ -24,9 +24,10 @@ def pytest_configure(config):
         return
     config._tangojax_cache = tempfile.mkdtemp(prefix="tangojax-test-xla-")
     os.environ[_CACHE_ENV] = config._tangojax_cache
-    os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "1")
+    min_s = os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "1")
+    # jax read its environment at import, before this hook: set this process's config too
     jax.config.update("jax_compilation_cache_dir", config._tangojax_cache)
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", float(min_s))
 
 
 def pytest_unconfigure(config):
