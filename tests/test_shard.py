@@ -34,20 +34,19 @@ RTOL = 1e-3
 pytestmark = pytest.mark.xdist_group("shard")
 
 
-def _env(devices: int, cache: Path | None = None) -> dict:
+def _env(devices: int) -> dict:
+    # the run's compilation cache (tests/conftest.py) comes along in os.environ, so runs with
+    # the same device count share their compiled step
     env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}
     env["JAX_PLATFORMS"] = "cpu"
     if devices > 1:
         env["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {FOUR}".strip()
-    if cache is not None:  # runs with the same device count share their compiled step
-        env["JAX_COMPILATION_CACHE_DIR"] = str(cache)
-        env["JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS"] = "0"
     return env
 
 
-def _spawn(args, devices, cache):
+def _spawn(args, devices):
     cmd = [sys.executable, str(SCRIPT), *map(str, args)]
-    return subprocess.Popen(cmd, cwd=ROOT, env=_env(devices, cache), text=True,
+    return subprocess.Popen(cmd, cwd=ROOT, env=_env(devices), text=True,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)  # fmt: skip
 
 
@@ -160,15 +159,15 @@ def runs(tmp_path_factory):
     c: 4 devices (the default: all), 2 generations. Pairs run side by side. b and c get their
     4 devices from tango.py's --cpu-devices, not from XLA_FLAGS."""
     base = tmp_path_factory.mktemp("shard")
-    a, b, c, cache = base / "a", base / "b", base / "c", base / "jax_cache"
+    a, b, c = base / "a", base / "b", base / "c"
     four = ["--cpu-devices", 4]
     out_a, out_b = _wait(
-        _spawn([*BIPED, "--generations", 2, "--out", a], 1, cache),
-        _spawn([*BIPED, "--generations", 1, "--out", b, "--devices", 4, *four], 1, cache),
+        _spawn([*BIPED, "--generations", 2, "--out", a], 1),
+        _spawn([*BIPED, "--generations", 1, "--out", b, "--devices", 4, *four], 1),
     )
     out_b2, out_c = _wait(  # the compile cache now holds both steps
-        _spawn([*BIPED, "--generations", 2, "--out", b, "--resume"], 1, cache),
-        _spawn([*BIPED, "--generations", 2, "--out", c, *four], 1, cache),
+        _spawn([*BIPED, "--generations", 2, "--out", b, "--resume"], 1),
+        _spawn([*BIPED, "--generations", 2, "--out", c, *four], 1),
     )
     return {"a": (a, out_a), "b": (b, out_b), "b2": (b, out_b2), "c": (c, out_c)}
 

@@ -21,20 +21,11 @@ TINY = ["--problem", "sphere", "--genes", "5", "--islands", "2", "--pop", "8", "
 ENV = {**os.environ, "JAX_PLATFORMS": "cpu"}
 
 
-def _spawn(*args, cache=None):
-    # A shared persistent compilation cache lets later processes skip the XLA compile.
-    env = (
-        ENV
-        if cache is None
-        else {
-            **ENV,
-            "JAX_COMPILATION_CACHE_DIR": str(cache),
-            "JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS": "0",
-        }
-    )
+def _spawn(*args):
+    # ENV carries the run's compilation cache (tests/conftest.py): later processes skip the compile
     return subprocess.Popen(
         [sys.executable, str(SCRIPT), *map(str, args)],
-        cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        cwd=ROOT, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
 
 
@@ -51,12 +42,12 @@ def _metrics(path):
 def runs(tmp_path_factory):
     """A: 12 generations straight. B: 8 generations, then --resume to 12. C: SIGTERM'd."""
     base = tmp_path_factory.mktemp("cli")
-    a, b, c, cache = base / "a", base / "b", base / "c", base / "jax_cache"
-    ra = _finish(_spawn(*TINY, "--generations", 12, "--out", a, cache=cache))
-    pb = _spawn(*TINY, "--generations", 8, "--out", b, cache=cache)
-    pc = _spawn(*TINY, "--generations", 10**7, "--out", c, cache=cache)
+    a, b, c = base / "a", base / "b", base / "c"
+    ra = _finish(_spawn(*TINY, "--generations", 12, "--out", a))
+    pb = _spawn(*TINY, "--generations", 8, "--out", b)
+    pc = _spawn(*TINY, "--generations", 10**7, "--out", c)
     rb = _finish(pb)
-    pb2 = _spawn(*TINY, "--generations", 12, "--out", b, "--resume", cache=cache)
+    pb2 = _spawn(*TINY, "--generations", 12, "--out", b, "--resume")
     deadline = time.time() + 90
     while time.time() < deadline and pc.poll() is None:
         metrics = c / "metrics.jsonl"
