@@ -25,7 +25,12 @@
 #     2.3 s/gen, checkpoint 570 in results/gpu_run/g11)
 #   L=540 RUN=g12 bash results/gpu_run/next_chunk.sh    # G12: G11 with 15 s heavy trials (session 32:
 #     G11's champion lost the blend's 200 % by generation 54 and falls at 13.1 s under it, and
-#     its heavy trials last 10 s; A54 ran these flags on the CPU at 2 x 20 for 20 generations only)
+#     its heavy trials last 10 s; A54 ran these flags on the CPU at 2 x 20 for 20 generations only;
+#     session 32: 0 -> 360 on an H200, 3.4 s/gen, checkpoint 360 in results/gpu_run/g12)
+#   L=540 RUN=g13 bash results/gpu_run/next_chunk.sh    # G13: G12 with the waist held at >= 10 kg
+#     (--body-min, session 32: the champion's waist sits at the range's 8 kg bound, its torso is
+#     20 of 39.5 kg against the paper's 32 of 42, and the GA lightens the body when it can; A55 ran
+#     this on the CPU at 2 x 20 for 60 generations)
 # CHECK=1 (no GPU, no wheels) only asks tango.py --check whether the run folder takes the flags;
 # RUN_DIR overrides the folder (default runs/$RUN; tests/test_tango_cli.py checks each run).
 # First here: cp -r results/gpu_run/$RUN runs/$RUN if runs/$RUN is missing. Back here:
@@ -33,7 +38,7 @@
 #   (and the newest checkpoint only into results/gpu_run/$RUN/checkpoints).
 A="--islands 2 --pop 50 --standing-trials 3 --max-speed-m-s 0.35 --push-off-deadzone 0.1 --knee-pressure stance --knee-extend-rad-s 1 --max-flight-s 0.05 --chunk 10 --checkpoint-every 10 --no-progress"
 H="--generations 1000 --mutation 0.08 --mutation-prob 0.1 --mutation-decay 100 --select-trials 20 --select-top 4 --init results/probes/climb4.npz --ankle-torque-nm 150"
-case ${RUN:?set RUN=g1, g4, g6, g7, g8, g9, g10, g11 or g12} in
+case ${RUN:?set RUN=g1, g4, g6, g7, g8, g9, g10, g11, g12 or g13} in
   g1) A="--islands 2 --pop 50 --chunk 10 --checkpoint-every 10 --no-progress --standing-trials 2 --knee-pressure stance --knee-extend-rad-s 1 --max-flight-s 0.05"
       X="--generations ${G1:-1000} --seed 2 --init results/champion.npz --mutation 0.05 --mutation-decay 300" ;;
   g4) X="--generations ${G4:-1000} --seed 3 --init results/champion.npz --mutation 0.16 --mutation-prob 0.1 --mutation-decay 150 --max-load-pct 80" ;;
@@ -44,7 +49,8 @@ case ${RUN:?set RUN=g1, g4, g6, g7, g8, g9, g10, g11 or g12} in
   g10) X="$H --seed 10 --max-load-pct 200 --fitness-units unloaded --heavy-trials 2 --heavy-seconds 30 --heavy-direction-score forward --heavy-speed-m-s 0.25" ;;
   g11) X="$H --seed 11 --max-load-pct 200 --fitness-units unloaded --heavy-trials 2 --heavy-direction-score forward --heavy-speed-m-s 0.25 --init results/champion.npz" ;;
   g12) X="$H --seed 12 --max-load-pct 200 --fitness-units unloaded --heavy-trials 2 --heavy-seconds 15 --heavy-direction-score forward --heavy-speed-m-s 0.25 --init results/champion.npz" ;;
-  *) echo "next_chunk.sh: RUN must be g1, g4, g6, g7, g8, g9, g10, g11 or g12, got '$RUN'" >&2; exit 2 ;;
+  g13) X="$H --seed 13 --max-load-pct 200 --fitness-units unloaded --heavy-trials 2 --heavy-seconds 15 --heavy-direction-score forward --heavy-speed-m-s 0.25 --init results/champion.npz --body-min waist_mass_kg=10" ;;
+  *) echo "next_chunk.sh: RUN must be g1, g4, g6, g7, g8, g9, g10, g11, g12 or g13, got '$RUN'" >&2; exit 2 ;;
 esac
 D=${RUN_DIR:-runs/$RUN}
 R=$([ -d "$D/checkpoints" ] && echo --resume)  # a run's first chunk starts it
