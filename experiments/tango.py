@@ -54,6 +54,7 @@ GA_FLAGS = {
     "es_std": "--es-std",
     "es_lr": "--es-lr",
     "select_top": "--select-trials/--select-top",  # select_top is 0 without --select-trials
+    "gene_floor": "--body-min",
 }
 RUN_FLAGS = {"seed": "--seed", "problem": "--problem", "genes": "--genes", "num_genes": "--genes",
              "select.trials": "--select-trials", "select.seed": "--select-seed"}  # fmt: skip
@@ -168,6 +169,17 @@ def _float_in(lo: float, hi: float, lo_open: bool = False, hi_open: bool = False
         return v
 
     return parse
+
+
+def _name_value(s: str) -> tuple[str, float]:
+    name, eq, value = s.partition("=")
+    try:
+        v = float(value) if eq and name else math.nan
+    except ValueError:
+        v = math.nan
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"must be NAME=NUMBER, e.g. waist_mass_kg=12.8, got {s!r}")
+    return name.strip(), v
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -395,6 +407,16 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="with --select-trials: seed of the fixed selection trials (default 0)",
     )
+    a(
+        "--body-min",
+        type=_name_value,
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="biped: hold a body parameter at or above VALUE, in its unit, during the whole run "
+        "(tangojax.body.GENE_TABLE's name, e.g. waist_mass_kg=12.8 for §5.3's 32 kg torso; "
+        "repeatable; the GA keeps that gene at the floor, ga.GAConfig.gene_floor)",
+    )
     a("--genes", type=_positive_int, default=20, help="sphere: number of genes (default 20)")
     a(
         "--strategy",
@@ -585,9 +607,35 @@ def _mesh(args):
     return mesh if shard.spans_devices(mesh) else None
 
 
+def _gene_floor(args) -> tuple:
+    """--body-min's NAME=VALUE pairs as ga.GAConfig.gene_floor: ((gene index, gene value), ...)."""
+    if not args.body_min:
+        return ()
+    if args.problem != "biped":
+        raise UsageError("argument --body-min: only applies to --problem biped")
+    from tangojax import body
+
+    names = [row[0] for row in body.GENE_TABLE]
+    floor = []
+    for name, value in args.body_min:
+        if name not in names:
+            raise UsageError(
+                f"argument --body-min: no body parameter {name!r}; one of {', '.join(names)}"
+            )
+        i = names.index(name)
+        _, lo, hi, unit, _ = body.GENE_TABLE[i]
+        if not lo <= value <= hi:
+            raise UsageError(
+                f"argument --body-min: {name} must be in [{lo:g}, {hi:g}] {unit}, got {value:g}"
+            )
+        floor.append((i, (value - lo) / (hi - lo)))
+    return tuple(floor)
+
+
 def _ga_config(args):
     from tangojax import ga
 
+    floor = _gene_floor(args)
     try:
         return ga.GAConfig(
             islands=args.islands,
@@ -607,6 +655,7 @@ def _ga_config(args):
             es_std=args.es_std,
             es_lr=args.es_lr,
             select_top=(args.select_top or SELECT_TOP) if args.select_trials > 0 else 0,
+            gene_floor=floor,
         )
     except ValueError as e:
         msg = str(e)

@@ -35,7 +35,8 @@ class CheckpointError(ValueError):
 
 
 def config_dict(cfg: ga.GAConfig) -> dict:
-    return dataclasses.asdict(cfg)
+    # as JSON stores it, so that a tuple field (gene_floor) compares equal after a round trip
+    return json.loads(json.dumps(dataclasses.asdict(cfg)))
 
 
 def _manager(directory: Path, create: bool):
@@ -134,7 +135,7 @@ def check_compatible(
     now = config_dict(cfg)
     # A GAConfig field added after a checkpoint was written reads as its default there: the
     # run had that behaviour (e.g. mutation_gene_prob = 1, every gene mutated).
-    born = {f.name: f.default for f in dataclasses.fields(ga.GAConfig)}
+    born = json.loads(json.dumps({f.name: f.default for f in dataclasses.fields(ga.GAConfig)}))
     saved_cfg = {**{k: v for k, v in born.items() if k not in info["config"]}, **info["config"]}
     field = _first_difference(saved_cfg, now)
     if field is not None:

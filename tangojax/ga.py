@@ -76,8 +76,20 @@ class GAConfig:
     # k > 0: the champion is the best of each generation's k best by a fixed-scenario score
     # (`tangojax.champion`; make_step then needs a select_fn); 0 = the best score (the paper)
     select_top: int = 0
+    # ((gene index, lowest value in [0, 1]), ...): genes held at or above a floor at init and
+    # after every breeding or ask, to search a narrower range of a parameter (e.g. a body
+    # heavier in the torso, as §5.3's); () = the whole [0, 1] (the paper)
+    gene_floor: tuple = ()
 
     def __post_init__(self):
+        # JSON (config.json, checkpoints) gives lists back: keep the field hashable
+        floor = tuple((int(i), float(v)) for i, v in self.gene_floor)
+        object.__setattr__(self, "gene_floor", floor)
+        for i, v in floor:
+            if i < 0 or not 0.0 <= v <= 1.0:
+                raise ValueError(f"gene_floor needs index >= 0 and value in [0, 1], got {(i, v)}")
+        if len({i for i, _ in floor}) != len(floor):
+            raise ValueError(f"gene_floor names a gene twice, got {floor}")
         rules = [(n, "must be >= 1", lambda v: v >= 1) for n in _AT_LEAST_1]
         rules += [(n, "must be >= 0", lambda v: v >= 0) for n in _AT_LEAST_0]
         rules += [(n, "must be finite and >= 0", lambda v: 0 <= v < float("inf")) for n in _FLOATS]
@@ -154,6 +166,13 @@ def mutation_rate(params: GAParams, generation, schedule: str) -> jax.Array:
     return jnp.where(m0 > 0, m0 * ratio**frac, 0.0).astype(jnp.float32)
 
 
+def apply_floor(genomes: jax.Array, cfg: GAConfig) -> jax.Array:
+    """Raise each `cfg.gene_floor` gene of genomes (..., genes) to its floor; others unchanged."""
+    for i, v in cfg.gene_floor:
+        genomes = genomes.at[..., i].max(jnp.asarray(v, genomes.dtype))
+    return genomes
+
+
 def _strong(tree):
     """Drop weak types so init, step output and restored checkpoints share one jit cache key."""
     return jax.tree.map(lambda x: jnp.asarray(x, dtype=jnp.asarray(x).dtype), tree)
@@ -171,7 +190,10 @@ def init(key: jax.Array, cfg: GAConfig, num_genes: int, seed_genome=None) -> GAS
     With `seed_genome` (num_genes,), the population starts as that genome mutated once as the GA
     mutates, m = cfg.mutation_init on each gene with probability cfg.mutation_gene_prob (one
     exact copy per island), e.g. to start from a hand-set design or an evolved champion.
+    Genes below a `cfg.gene_floor` start at the floor, the seed's copies included.
     """
+    if any(i >= num_genes for i, _ in cfg.gene_floor):
+        raise ValueError(f"gene_floor names a gene beyond the {num_genes} genes: {cfg.gene_floor}")
     if seed_genome is None:
         return _init(_raw_key(key), cfg, num_genes, None)
     seed = jnp.asarray(seed_genome, jnp.float32)
@@ -194,6 +216,7 @@ def _init(key: jax.Array, cfg: GAConfig, num_genes: int, seed_genome) -> GAState
             pick = jax.random.uniform(jax.random.fold_in(k_genomes, 1), shape)
             genomes = jnp.where(pick < cfg.mutation_gene_prob, genomes, base)
         genomes = genomes.at[:, 0].set(seed_genome)
+    genomes = apply_floor(genomes, cfg)
     es_state = None if cfg.strategy == PAPER else es.init(k_es, cfg, genomes)
     f32 = jnp.float32
     state = GAState(
@@ -286,7 +309,7 @@ def _paper_step(cfg: GAConfig, fitness_fn: FitnessFn, select_fn=None):
             return fn(keys, genomes, fitness, m, state.params.crossover_prob)
 
         # Generation 0 evaluates the random initial population; later ones breed first.
-        genomes = lax.cond(gen > 0, breed, lambda _: state.genomes, None)
+        genomes = apply_floor(lax.cond(gen > 0, breed, lambda _: state.genomes, None), cfg)
         fitness, scores = _evaluate(fitness_fn, k_eval, genomes, state.candidates, select_fn)
         return _finish(state, genomes, fitness, key, m, scores)
 
@@ -299,6 +322,7 @@ def _es_step(cfg: GAConfig, fitness_fn: FitnessFn, num_genes: int, select_fn=Non
     def step(state: GAState) -> tuple[GAState, Metrics]:
         key, k_ask, k_eval, k_tell = jax.random.split(jax.random.wrap_key_data(state.key), 4)
         genomes, es_state = es.ask(algo, k_ask, state.es_state)
+        genomes = apply_floor(genomes, cfg)
         fitness, scores = _evaluate(fitness_fn, k_eval, genomes, state.candidates, select_fn)
         es_state, std = es.tell(algo, k_tell, genomes, fitness, es_state)
         return _finish(state.replace(es_state=es_state), genomes, fitness, key, std, scores)

@@ -1,5 +1,8 @@
 """Orbax checkpoints: exact round trip, retention, refusals, bit-identical resume."""
 
+import dataclasses
+import json
+
 import jax
 import numpy as np
 import pytest
@@ -89,21 +92,40 @@ def test_settings_added_later_resume_old_checkpoints_at_their_old_value(tmp_path
         checkpoint.check_compatible(tmp_path, CFG, expect={"seed": 1, **old})
 
 
-def test_ga_fields_added_later_read_as_their_default_in_old_checkpoints(tmp_path, monkeypatch):
-    """A checkpoint written before GAConfig.mutation_gene_prob existed resumes with its default
-    (every gene mutated, which is what such a run did) and refuses any other value."""
+@pytest.mark.parametrize(
+    "field, other, said",
+    [("mutation_gene_prob", 0.2, "1.0.*0.2"), ("gene_floor", ((0, 0.5),), r"\[\].*\[\[0, 0.5\]\]")],
+)
+def test_ga_fields_added_later_read_as_their_default_in_old_checkpoints(
+    tmp_path, monkeypatch, field, other, said
+):
+    """A checkpoint written before a GAConfig field existed (mutation_gene_prob: every gene
+    mutated; gene_floor: no floor) resumes with its default, which is what such a run did, and
+    refuses any other value."""
     new = checkpoint.config_dict
 
     def before_the_field(cfg):
-        return {k: v for k, v in new(cfg).items() if k != "mutation_gene_prob"}
+        return {k: v for k, v in new(cfg).items() if k != field}
 
     monkeypatch.setattr(checkpoint, "config_dict", before_the_field)
     checkpoint.save(tmp_path, ga.init(jax.random.PRNGKey(0), CFG, GENES), CFG, meta={"seed": 1})
     monkeypatch.setattr(checkpoint, "config_dict", new)
     assert checkpoint.check_compatible(tmp_path, CFG, expect={"seed": 1})["step"] == 0
-    sparse = ga.GAConfig(islands=2, pop=6, mutation_gene_prob=0.2)
-    with pytest.raises(checkpoint.CheckpointError, match="'mutation_gene_prob'.*1.0.*0.2"):
-        checkpoint.check_compatible(tmp_path, sparse)
+    changed = dataclasses.replace(CFG, **{field: other})
+    with pytest.raises(checkpoint.CheckpointError, match=f"'{field}'.*{said}"):
+        checkpoint.check_compatible(tmp_path, changed)
+
+
+def test_a_gene_floor_resumes_from_its_json_and_refuses_another(tmp_path):
+    floored = dataclasses.replace(CFG, gene_floor=((1, 0.25),))
+    checkpoint.save(tmp_path, ga.init(jax.random.PRNGKey(0), floored, GENES), floored, meta={})
+    # what config.json gives back: lists, not tuples
+    again = ga.GAConfig(**json.loads(json.dumps(dataclasses.asdict(floored))))
+    assert again == floored and hash(again) == hash(floored)
+    assert checkpoint.check_compatible(tmp_path, again)["step"] == 0
+    for other in ((), ((1, 0.5),), ((0, 0.25),)):
+        with pytest.raises(checkpoint.CheckpointError, match="'gene_floor'"):
+            checkpoint.check_compatible(tmp_path, dataclasses.replace(CFG, gene_floor=other))
 
 
 def test_refuses_when_there_is_no_checkpoint_and_creates_nothing(tmp_path):

@@ -183,6 +183,30 @@ def test_init_state_shapes_dtypes_and_bounds():
     assert np.array_equal(s2.genomes, s.genomes)
 
 
+def test_a_gene_floor_holds_at_init_and_through_breeding_and_nowhere_else():
+    """gene_floor (tango.py --body-min) keeps that gene >= its floor; the others range freely."""
+    cfg = ga.GAConfig(islands=2, pop=8, mutation_init=0.3, mutation_decay_generations=50,
+                      gene_floor=((1, 0.6),))  # fmt: skip
+    with pytest.raises(ValueError, match="beyond the 1 genes"):
+        ga.init(KEY, cfg, 1)
+    state = ga.init(KEY, cfg, 3, seed_genome=jnp.asarray([0.5, 0.1, 0.5]))
+    g = np.asarray(state.genomes)
+    np.testing.assert_allclose(g[:, 0], [[0.5, 0.6, 0.5]] * 2)  # the seed's copy, floored
+    assert g[..., 1].min() >= 0.6 and g[..., 0].min() < 0.5
+    assert np.asarray(ga.init(KEY, cfg, 3).genomes)[..., 1].min() >= 0.6  # random init too
+    step = ga.make_step(cfg, lambda key, x: -jnp.sum(x, axis=-1))  # pulls every gene to 0
+    for _ in range(25):
+        state, _ = step(state)
+    g = np.asarray(state.genomes)
+    assert g[..., 1].min() >= np.float32(0.6) and (g[..., 1] == np.float32(0.6)).any()
+    assert g[..., 1].mean() < 0.65  # held at the floor, where the pull toward 0 stops
+    assert g[..., [0, 2]].max() < 0.4  # free genes went well below the floor
+    assert float(state.best_genome[1]) == np.float32(0.6)
+    for bad in (((0, 1.5),), ((-1, 0.2),), ((0, 0.1), (0, 0.2))):
+        with pytest.raises(ValueError, match="gene_floor"):
+            ga.GAConfig(gene_floor=bad)
+
+
 def test_a_seeded_population_is_mutated_as_the_ga_mutates():
     """ga.init from a genome: one exact copy per island; the others move about
     mutation_gene_prob of their genes by U[-m/2, m/2] (every gene when it is 1, as before)."""

@@ -185,6 +185,21 @@ def tango():
         (["--select-top", "3"], "--select-top"),  # no --select-trials
         (["--select-seed", "1"], "--select-seed"),
         (["--pop", "8", "--select-trials", "1", "--select-top", "17"], "--select-top"),
+        (["--body-min", "waist_mass_kg=10"], "--body-min"),  # sphere has no body
+        (["--body-min", "waist_mass_kg"], "--body-min"),
+        (["--problem", "biped", "--body-min", "waist=10"], "--body-min"),
+        (["--problem", "biped", "--body-min", "waist_mass_kg=20"], "--body-min"),  # range 8-16
+        (
+            [
+                "--problem",
+                "biped",
+                "--body-min",
+                "waist_mass_kg=9",
+                "--body-min",
+                "waist_mass_kg=10",
+            ],
+            "--body-min",
+        ),
     ],
 )
 def test_bad_input_is_one_line_naming_the_flag_and_creates_nothing(
@@ -196,6 +211,21 @@ def test_bad_input_is_one_line_naming_the_flag_and_creates_nothing(
     assert rc != 0
     assert len(err) == 1 and flag in err[0] and err[0].startswith("tango.py: error:"), err
     assert not out.exists()
+
+
+def test_body_min_is_the_gene_floor_of_that_body_parameter(tango):
+    from tangojax import body
+
+    args = tango.build_parser().parse_args(
+        ["--body-min", "waist_mass_kg=12.8", "--body-min", "foot_length_m=0.26"]
+    )
+    floor = tango._ga_config(args).gene_floor
+    assert [i for i, _ in floor] == [0, body.NUM_GENES - 1]
+    np.testing.assert_allclose([v for _, v in floor], [0.6, 1.0], rtol=1e-6)  # (12.8-8)/(16-8)
+    # the gene at its floor decodes to the value asked for
+    genes = np.zeros(body.NUM_GENES, np.float32)
+    genes[0] = floor[0][1]
+    assert abs(float(body.from_genes(genes).waist_mass_kg) - 12.8) < 1e-5
 
 
 def test_choice_flags_offer_what_the_fitness_module_accepts(tango):
