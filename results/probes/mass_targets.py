@@ -31,6 +31,6 @@ for name, genes in targets.items():
         g[i] = v
     p = body.from_genes(g[: body.NUM_GENES])
     total, torso = float(p.total_mass_kg()), float(p.waist_mass_kg + p.torso_mass_kg)
-    save_genome(here / f"{name}.npz", g, meta,
-                made_from=f"results/champion.npz with mass genes {sorted(genes)} set ({name})")  # fmt: skip
+    made_from = f"results/champion.npz with mass genes {sorted(genes)} set ({name})"
+    save_genome(here / f"{name}.npz", g, meta, made_from=made_from)
     print(f"{name}: body {total:.1f} kg, waist + torso {torso:.1f} kg")
