@@ -171,17 +171,6 @@ def _float_in(lo: float, hi: float, lo_open: bool = False, hi_open: bool = False
     return parse
 
 
-def _name_value(s: str) -> tuple[str, float]:
-    name, eq, value = s.partition("=")
-    try:
-        v = float(value) if eq and name else math.nan
-    except ValueError:
-        v = math.nan
-    if not math.isfinite(v):
-        raise argparse.ArgumentTypeError(f"must be NAME=NUMBER, e.g. waist_mass_kg=12.8, got {s!r}")
-    return name.strip(), v
-
-
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog=PROG, description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     a = p.add_argument
@@ -409,13 +398,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     a(
         "--body-min",
-        type=_name_value,
         action="append",
         default=[],
         metavar="NAME=VALUE",
         help="biped: hold a body parameter at or above VALUE, in its unit, during the whole run "
         "(tangojax.body.GENE_TABLE's name, e.g. waist_mass_kg=12.8 for §5.3's 32 kg torso; "
-        "repeatable; the GA keeps that gene at the floor, ga.GAConfig.gene_floor)",
+        "repeatable, or comma-separated; the GA keeps that gene at the floor, "
+        "ga.GAConfig.gene_floor)",
     )
     a("--genes", type=_positive_int, default=20, help="sphere: number of genes (default 20)")
     a(
@@ -608,27 +597,29 @@ def _mesh(args):
 
 
 def _gene_floor(args) -> tuple:
-    """--body-min's NAME=VALUE pairs as ga.GAConfig.gene_floor: ((gene index, gene value), ...)."""
+    """--body-min's NAME=VALUE texts as ga.GAConfig.gene_floor: ((gene index, gene value), ...),
+    converted as `genome.apply_set` converts a physical value to its gene."""
     if not args.body_min:
         return ()
     if args.problem != "biped":
         raise UsageError("argument --body-min: only applies to --problem biped")
-    from tangojax import body
+    import numpy as np
+
+    from tangojax import body, genome
 
     names = [row[0] for row in body.GENE_TABLE]
     floor = []
-    for name, value in args.body_min:
+    for text in (part for given in args.body_min for part in given.split(",")):
+        name = text.partition("=")[0].strip()
         if name not in names:
             raise UsageError(
                 f"argument --body-min: no body parameter {name!r}; one of {', '.join(names)}"
             )
-        i = names.index(name)
-        _, lo, hi, unit, _ = body.GENE_TABLE[i]
-        if not lo <= value <= hi:
-            raise UsageError(
-                f"argument --body-min: {name} must be in [{lo:g}, {hi:g}] {unit}, got {value:g}"
-            )
-        floor.append((i, (value - lo) / (hi - lo)))
+        try:
+            genes = genome.apply_set(np.zeros(body.NUM_GENES), text)
+        except ValueError as e:
+            raise UsageError(f"argument --body-min: {e}") from None
+        floor.append((names.index(name), float(genes[names.index(name)])))
     return tuple(floor)
 
 

@@ -216,12 +216,13 @@ def test_bad_input_is_one_line_naming_the_flag_and_creates_nothing(
 def test_body_min_is_the_gene_floor_of_that_body_parameter(tango):
     from tangojax import body
 
-    args = tango.build_parser().parse_args(
-        ["--body-min", "waist_mass_kg=12.8", "--body-min", "foot_length_m=0.26"]
-    )
+    parse = tango.build_parser().parse_args
+    args = parse(["--body-min", "waist_mass_kg=12.8", "--body-min", "foot_length_m=0.26"])
     floor = tango._ga_config(args).gene_floor
     assert [i for i, _ in floor] == [0, body.NUM_GENES - 1]
     np.testing.assert_allclose([v for _, v in floor], [0.6, 1.0], rtol=1e-6)  # (12.8-8)/(16-8)
+    comma = parse(["--body-min", "waist_mass_kg=12.8,foot_length_m=0.26"])
+    assert tango._ga_config(comma).gene_floor == floor
     # the gene at its floor decodes to the value asked for
     genes = np.zeros(body.NUM_GENES, np.float32)
     genes[0] = floor[0][1]
