@@ -619,7 +619,8 @@ def _gene_floor(args) -> tuple:
             genes = genome.apply_set(np.zeros(body.NUM_GENES), text)
         except ValueError as e:
             raise UsageError(f"argument --body-min: {e}") from None
-        floor.append((names.index(name), float(genes[names.index(name)])))
+        i = names.index(name)
+        floor.append((i, float(genes[i])))
     return tuple(floor)
 
 

@@ -135,7 +135,7 @@ def check_compatible(
     now = config_dict(cfg)
     # A GAConfig field added after a checkpoint was written reads as its default there: the
     # run had that behaviour (e.g. mutation_gene_prob = 1, every gene mutated).
-    born = json.loads(json.dumps({f.name: f.default for f in dataclasses.fields(ga.GAConfig)}))
+    born = config_dict(ga.GAConfig())  # every field at its default, in the same JSON form
     saved_cfg = {**{k: v for k, v in born.items() if k not in info["config"]}, **info["config"]}
     field = _first_difference(saved_cfg, now)
     if field is not None:
