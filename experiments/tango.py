@@ -68,6 +68,7 @@ EVAL_FLAGS = {
     "ankle_torque_nm": "--ankle-torque-nm",
     "hip_torque_nm": "--hip-torque-nm",
     "max_flight_s": "--max-flight-s",
+    "push_point": "--push-point",
     "direction_score": "--direction-score",
     "min_speed_m_s": "--min-speed-m-s",
     "max_speed_m_s": "--max-speed-m-s",
@@ -92,6 +93,7 @@ LATER_EVAL_DEFAULTS = {
     "eval.knee_pressure": "always",
     "eval.knee_extend_rad_s": 10.0,
     "eval.max_flight_s": float("inf"),
+    "eval.push_point": "com",
     "eval.direction_score": "worse",
     "eval.standing_trials": 0,
     "eval.max_load_pct": 0.0,
@@ -256,6 +258,14 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="biped: a walk ends as a fall when both feet stay in the air longer than this (s; "
         "default: no limit)",
+    )
+    a(
+        "--push-point",
+        choices=("com", "hip"),
+        default=None,
+        help="biped: where the push acts on the torso: its centre of mass (com, default), which a "
+        "load moves up, or the hip, where it exerts no moment about the hips (sim.push_xfrc; "
+        "EVOLUTION.md, session 33)",
     )
     a(
         "--direction-score",

@@ -199,6 +199,7 @@ def main(argv=None) -> int:
                     "load_pct": args.load_pct,
                     **dataclasses.asdict(settings["wiring"]),
                     "max_flight_s": settings["max_flight_s"],
+                    "push_point": settings["push_point"],
                     "variants": report,
                     "nudge": args.nudge,
                     "nudges": ranked,

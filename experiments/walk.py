@@ -96,6 +96,7 @@ def walk(genes, velocity, seconds, seed=0, noise=0.0, load_pct=0.0, one_sided=Tr
         "reflex_fires": [int(v) for v in r.reflex_fires],  # left, right network
         "flight_s": float(r.flight_s),  # both feet in the air: a hop, not a walk
         "max_flight_s": settings["max_flight_s"],
+        "push_point": settings["push_point"],
         "wiring": dataclasses.asdict(settings["wiring"]),
     }
 

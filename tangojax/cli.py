@@ -59,8 +59,9 @@ def add_load_flag(p: argparse.ArgumentParser) -> None:
 
 def add_walk_flags(p: argparse.ArgumentParser) -> None:
     """--knee-pressure / --knee-extend-rad-s / --push-off-deadzone / --ankle-torque-nm /
-    --hip-torque-nm / --max-flight-s: override the walk settings that a genome file records
-    (controller.Wiring and the hop limit; tango.py writes them into champion.npz).
+    --hip-torque-nm / --max-flight-s / --push-point: override the walk settings that a genome file
+    records (controller.Wiring, the hop limit and the push point; tango.py writes them into
+    champion.npz).
     `walk_flags(args)` collects them for `genome.walk_settings`."""
     p.add_argument(
         "--knee-pressure",
@@ -84,6 +85,9 @@ def add_walk_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--max-flight-s", type=positive_float, default=None,
                    help="a walk ends as a fall when both feet stay in the air longer than this "
                    "(s; default: as the genome file records, else no limit)")  # fmt: skip
+    p.add_argument("--push-point", choices=("com", "hip"), default=None,
+                   help="where the push acts on the torso: its centre of mass or the hip (default: "
+                   "as the genome file records, else com)")  # fmt: skip
 
 
 def walk_flags(args) -> dict:

@@ -46,6 +46,9 @@ class EvalConfig:
     ankle_torque_nm: float = controller.PAPER.ankle_torque_nm
     hip_torque_nm: float = controller.PAPER.hip_torque_nm
     max_flight_s: float = float("inf")  # sim.SimConfig.max_flight_s: a longer hop is a fall
+    # where the push acts (sim.PUSH_POINTS): the torso's COM ("com", default) or the hip ("hip");
+    # at the COM its moment is most of what a load adds to the hips' and ankles' torque (session 33)
+    push_point: str = "com"
     # how a trial's forward and backward walks combine: "worse" (the paper's §5.1 step 4), "mean",
     # or one direction only ("forward", "backward": a curriculum stage; both are still walked)
     direction_score: str = "worse"
@@ -102,7 +105,8 @@ class EvalConfig:
 
     def sim_config(self) -> sim.SimConfig:
         return sim.SimConfig(seconds=self.longest_seconds(), early_exit=self.early_exit,
-                             wiring=self.wiring(), max_flight_s=self.max_flight_s)  # fmt: skip
+                             wiring=self.wiring(), max_flight_s=self.max_flight_s,
+                             push_point=self.push_point)  # fmt: skip
 
     def validate(self) -> None:
         """Raise ValueError naming the offending field."""
@@ -159,6 +163,8 @@ class EvalConfig:
         self.wiring().validate()
         if not self.max_flight_s > 0:
             raise ValueError(f"max_flight_s must be > 0, got {self.max_flight_s}")
+        if self.push_point not in sim.PUSH_POINTS:
+            raise ValueError(f"push_point must be one of {sim.PUSH_POINTS}: {self.push_point!r}")
         check_direction_score(self.direction_score)
 
 

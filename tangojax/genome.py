@@ -17,7 +17,8 @@ _ASSIGN = re.compile(r"^\s*([a-z_]+)(?:\[(\w+)\])?\s*=\s*(\S+)\s*$")
 PER_NEURON = ("tau", "gain")
 EVOLVED_NAMES = tuple(controller.NEURON_NAMES[n] for n in controller.EVOLVED)
 WIRING_KEYS = tuple(f.name for f in dataclasses.fields(controller.Wiring))  # eval_<key> in .npz
-WALK_KEYS = (*WIRING_KEYS, "max_flight_s")  # what `walk_settings` reads (and lets override)
+# what `walk_settings` reads (and lets override)
+WALK_KEYS = (*WIRING_KEYS, "max_flight_s", "push_point")
 
 
 def handset() -> np.ndarray:
@@ -88,15 +89,20 @@ def hop_limit_s(meta: dict, override: float | None = None) -> float:
 
 
 def walk_settings(meta: dict, **overrides) -> dict:
-    """`sim.SimConfig` keyword arguments (wiring, max_flight_s) a genome was evolved with, from
+    """`sim.SimConfig` keyword arguments (wiring, max_flight_s, push_point) a genome was evolved
+    with, from
     its metadata; a non-None override (a `WALK_KEYS` name) replaces the recorded value.
     ValueError if invalid."""
     unknown = set(overrides) - set(WALK_KEYS)
     if unknown:
         raise ValueError(f"unknown walk setting(s) {', '.join(sorted(unknown))}")
+    push_point = overrides.get("push_point") or str(meta.get("eval_push_point", "com"))
+    if push_point not in sim.PUSH_POINTS:
+        raise ValueError(f"push_point must be one of {sim.PUSH_POINTS}, got {push_point!r}")
     return {
         "wiring": wiring(meta, **overrides),
         "max_flight_s": hop_limit_s(meta, overrides.get("max_flight_s")),
+        "push_point": push_point,
     }
 
 
@@ -108,6 +114,8 @@ def describe(settings: dict) -> str:
         extra += f", ankle torque {w.ankle_torque_nm:g} N·m"
     if w.hip_torque_nm != controller.PAPER.hip_torque_nm:
         extra += f", hip torque {w.hip_torque_nm:g} N·m"
+    if settings.get("push_point", "com") != "com":
+        extra += f", push at the {settings['push_point']}"
     return (f"knee pressure {w.knee_pressure}, knee extension {w.knee_extend_rad_s:g} rad/s"
             f"{extra}, hop limit {settings['max_flight_s']:g} s")  # fmt: skip
 

@@ -51,6 +51,9 @@ class SimConfig:
     # whole batch is done). Same Result as running on, except that a divergence after the fall no
     # longer counts. False keeps the lock-step scan (benchmarks, traces always scan).
     early_exit: bool = True
+    # where the push acts on the torso body (PUSH_POINTS): "com", its centre of mass, which a load
+    # moves up, or "hip", the waist, where the push exerts no moment about the hips (session 33)
+    push_point: str = "com"
     wiring: controller.Wiring = controller.PAPER  # static knee-wiring variant (controller.Wiring)
 
     @property
@@ -197,6 +200,23 @@ def make_body(base_model: mjx.Model, sc: Scenario, key: jax.Array, noise: bool =
     return body.apply(base_model, params), params, act_scale
 
 
+PUSH_POINTS = ("com", "hip")
+
+
+def push_xfrc(xpos, xipos, push_n, push_point: str = "com"):
+    """`xfrc_applied` (nbody, 6) of a horizontal push of push_n N on the torso body, at its centre
+    of mass ("com") or at the hip ("hip", the body's frame origin), from the bodies' world frame
+    origins xpos and COMs xipos (nbody, 3). xfrc_applied acts at the COM, so a force elsewhere adds
+    the couple (point − COM) × F, whose y part for F along x is (point − COM)_z · F."""
+    if push_point not in PUSH_POINTS:
+        raise ValueError(f"push_point must be one of {PUSH_POINTS}, got {push_point!r}")
+    xfrc = jnp.zeros((xpos.shape[0], 6)).at[body.TORSO, 0].set(push_n)
+    if push_point == "hip":
+        r_z = xpos[body.TORSO, 2] - xipos[body.TORSO, 2]
+        xfrc = xfrc.at[body.TORSO, 4].set(r_z * push_n)
+    return xfrc
+
+
 def rollout(base_model: mjx.Model, sc: Scenario, cfg: SimConfig):
     """Simulate one scenario; returns `Result` (and a `Trace` if cfg.record_every > 0)."""
     k_body, k_ctrl, k_run = jax.random.split(sc.key, 3)
@@ -233,7 +253,7 @@ def rollout(base_model: mjx.Model, sc: Scenario, cfg: SimConfig):
         push = jnp.clip(cfg.push_ki_n_m * integral - cfg.push_kp_n_s_m * d.qvel[0],
                         lo * cfg.push_max_n, hi * cfg.push_max_n)  # fmt: skip
         # eq. (4) external noise, e read in percent: (rand − 0.5)·0.5·(100 e) N along x and z
-        xfrc = jnp.zeros((m.nbody, 6)).at[body.TORSO, 0].set(push)
+        xfrc = push_xfrc(d.xpos, d.xipos, push, cfg.push_point)
         if cfg.noise:
             ext = (jax.random.uniform(k_ext, (2,)) - 0.5) * 0.5 * (100.0 * sc.external_noise)
             xfrc = xfrc.at[body.TORSO, 0].add(ext[0]).at[body.TORSO, 2].set(ext[1])

@@ -312,7 +312,17 @@ def test_wiring_is_read_from_genome_metadata_and_validated():
     assert genome.hop_limit_s({"eval_max_flight_s": 0.05}) == 0.05
     assert genome.hop_limit_s({"eval_max_flight_s": 0.05}, override=0.2) == 0.2
     settings = genome.walk_settings(meta, knee_pressure=None, max_flight_s=0.1)
-    assert settings == {"wiring": controller.Wiring("stance", 1.0), "max_flight_s": 0.1}
+    assert settings == {
+        "wiring": controller.Wiring("stance", 1.0),
+        "max_flight_s": 0.1,
+        "push_point": "com",  # genome files from before --push-point
+    }
+    assert genome.walk_settings({"eval_push_point": "hip"})["push_point"] == "hip"
+    assert genome.walk_settings({"eval_push_point": "hip"}, push_point="com")["push_point"] == "com"
+    assert "push at the hip" in genome.describe(genome.walk_settings({}, push_point="hip"))
+    assert "push at" not in genome.describe(genome.walk_settings({}))
+    with pytest.raises(ValueError, match="push_point"):
+        genome.walk_settings({"eval_push_point": "toe"})
     dead = controller.Wiring(push_off_deadzone=0.1)
     assert genome.wiring({"eval_push_off_deadzone": 0.1}) == dead
     assert genome.wiring({"eval_ankle_torque_nm": 250.0}).ankle_torque_nm == 250.0

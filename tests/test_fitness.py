@@ -383,3 +383,11 @@ def test_torque_measure_reaches_the_population_score_and_the_selection():
     assert float(applied[0]) == pytest.approx((f(10.0, "applied") + f(8.0, "applied")) / 2)
     assert float(cap[0]) < float(applied[0])
     assert fitness.select_config(cfg, 4).torque_measure == "cap"
+
+
+def test_push_point_reaches_the_walks_and_a_bad_one_is_refused():
+    assert fitness.EvalConfig().sim_config().push_point == "com"
+    assert fitness.EvalConfig(push_point="hip").sim_config().push_point == "hip"
+    fitness.EvalConfig(push_point="hip").validate()
+    with pytest.raises(ValueError, match="push_point must be one of"):
+        fitness.EvalConfig(push_point="toe").validate()

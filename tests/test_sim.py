@@ -253,3 +253,37 @@ def test_hop_limit_ends_a_walk_with_both_feet_in_the_air(base_model):
     assert float(res.flight_s) == pytest.approx(float(res.seconds_walked), abs=0.011)
     free, _ = jax.jit(lambda s: sim.rollout(floating, s, sim.SimConfig(seconds=0.3)))(sc)
     assert not bool(free.fell) and float(free.flight_s) == pytest.approx(0.3, abs=0.011)
+
+
+def test_a_push_at_the_hip_is_mujocos_force_at_that_point():
+    """push_xfrc's "hip" wrench moves the model as MuJoCo's own mj_applyFT of the same force at the
+    hip does (native MuJoCo, a bent pose with the torso pitched and 30 kg carried), and it puts
+    no generalized force on the torso's pitch hinge, whose axis passes through the hip; at the
+    COM it does, F times the COM's height above the hip."""
+    import mujoco
+
+    params = body.from_genes(jnp.asarray(genome.handset()[: body.NUM_GENES]))
+    mjm = mujoco.MjModel.from_xml_string(body.to_mjcf(params.replace(torso_load_kg=30.0)))
+    d = mujoco.MjData(mjm)
+    d.qpos[2:] = [0.3, 0.4, -0.6, 0.2, -0.3, -0.2, 0.1]
+    mujoco.mj_forward(mjm, d)
+    f_n = 40.0
+    qfrc = {}
+    for point in sim.PUSH_POINTS:
+        d.xfrc_applied[:] = np.asarray(sim.push_xfrc(d.xpos, d.xipos, f_n, point))
+        mujoco.mj_forward(mjm, d)
+        got = d.qacc.copy()
+        d.xfrc_applied[:] = 0.0
+        at = d.xpos[body.TORSO] if point == "hip" else d.xipos[body.TORSO]
+        qfrc[point] = np.zeros(mjm.nv)
+        mujoco.mj_applyFT(mjm, d, np.array([f_n, 0, 0]), np.zeros(3), at.copy(), body.TORSO,
+                          qfrc[point])  # fmt: skip
+        d.qfrc_applied[:] = qfrc[point]
+        mujoco.mj_forward(mjm, d)
+        np.testing.assert_allclose(got, d.qacc, rtol=1e-6, atol=1e-6)
+        d.qfrc_applied[:] = 0.0
+    assert qfrc["hip"][0] == pytest.approx(f_n) and qfrc["hip"][2] == pytest.approx(0, abs=1e-9)
+    rise_m = d.xipos[body.TORSO, 2] - d.xpos[body.TORSO, 2]
+    assert rise_m > 0.1 and abs(qfrc["com"][2]) == pytest.approx(f_n * rise_m, rel=1e-6)
+    with pytest.raises(ValueError, match="push_point"):
+        sim.push_xfrc(d.xpos, d.xipos, f_n, "toe")

@@ -172,6 +172,8 @@ def tango():
         (["--mutation-prob", "0"], "--mutation-prob"),
         (["--max-flight-s", "0"], "--max-flight-s"),
         (["--max-flight-s", "0.05"], "--max-flight-s"),  # sphere has no walks
+        (["--push-point", "hip"], "--push-point"),
+        (["--problem", "biped", "--push-point", "toe"], "--push-point"),
         (["--direction-score", "mean"], "--direction-score"),
         (["--direction-score", "best"], "--direction-score"),
         (["--fitness-units", "unloaded"], "--fitness-units"),  # sphere has no body

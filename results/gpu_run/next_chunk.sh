@@ -31,6 +31,12 @@
 #     (--body-min, session 32: the champion's waist sits at the range's 8 kg bound, its torso is
 #     20 of 39.5 kg against the paper's 32 of 42, and the GA lightens the body when it can; A55 ran
 #     this on the CPU at 2 x 20 for 60 generations)
+#   L=540 RUN=g14 bash results/gpu_run/next_chunk.sh    # G14: G12 with --heavy-weight 3 (session 33:
+#     each 200 % trial weighs 3 in equation (2)'s mean, so the two heavy trials are 6 of 14; A44/A45
+#     ran this on the CPU at 2 x 20 in session 21, where it stopped the unloaded cut, not the ratio's)
+#   L=540 RUN=g15 bash results/gpu_run/next_chunk.sh    # G15: G12 with --push-point hip (session 34:
+#     at the torso's COM the push's moment about the hips and ankles grows with the load and is
+#     58 % of the torque a 200 % load adds, results/probes/push_moment.json; at the hip it has none)
 # CHECK=1 (no GPU, no wheels) only asks tango.py --check whether the run folder takes the flags;
 # RUN_DIR overrides the folder (default runs/$RUN; tests/test_tango_cli.py checks each run).
 # First here: cp -r results/gpu_run/$RUN runs/$RUN if runs/$RUN is missing. Back here:
@@ -38,7 +44,7 @@
 #   (and the newest checkpoint only into results/gpu_run/$RUN/checkpoints).
 A="--islands 2 --pop 50 --standing-trials 3 --max-speed-m-s 0.35 --push-off-deadzone 0.1 --knee-pressure stance --knee-extend-rad-s 1 --max-flight-s 0.05 --chunk 10 --checkpoint-every 10 --no-progress"
 H="--generations 1000 --mutation 0.08 --mutation-prob 0.1 --mutation-decay 100 --select-trials 20 --select-top 4 --init results/probes/climb4.npz --ankle-torque-nm 150"
-case ${RUN:?set RUN=g1, g4, g6, g7, g8, g9, g10, g11, g12 or g13} in
+case ${RUN:?set RUN=g1, g4, g6, g7, g8, g9, g10, g11, g12, g13, g14 or g15} in
   g1) A="--islands 2 --pop 50 --chunk 10 --checkpoint-every 10 --no-progress --standing-trials 2 --knee-pressure stance --knee-extend-rad-s 1 --max-flight-s 0.05"
       X="--generations ${G1:-1000} --seed 2 --init results/champion.npz --mutation 0.05 --mutation-decay 300" ;;
   g4) X="--generations ${G4:-1000} --seed 3 --init results/champion.npz --mutation 0.16 --mutation-prob 0.1 --mutation-decay 150 --max-load-pct 80" ;;
@@ -50,7 +56,9 @@ case ${RUN:?set RUN=g1, g4, g6, g7, g8, g9, g10, g11, g12 or g13} in
   g11) X="$H --seed 11 --max-load-pct 200 --fitness-units unloaded --heavy-trials 2 --heavy-direction-score forward --heavy-speed-m-s 0.25 --init results/champion.npz" ;;
   g12) X="$H --seed 12 --max-load-pct 200 --fitness-units unloaded --heavy-trials 2 --heavy-seconds 15 --heavy-direction-score forward --heavy-speed-m-s 0.25 --init results/champion.npz" ;;
   g13) X="$H --seed 13 --max-load-pct 200 --fitness-units unloaded --heavy-trials 2 --heavy-seconds 15 --heavy-direction-score forward --heavy-speed-m-s 0.25 --init results/champion.npz --body-min waist_mass_kg=10" ;;
-  *) echo "next_chunk.sh: RUN must be g1, g4, g6, g7, g8, g9, g10, g11, g12 or g13, got '$RUN'" >&2; exit 2 ;;
+  g14) X="$H --seed 14 --max-load-pct 200 --fitness-units unloaded --heavy-trials 2 --heavy-seconds 15 --heavy-direction-score forward --heavy-speed-m-s 0.25 --init results/champion.npz --heavy-weight 3" ;;
+  g15) X="$H --seed 15 --max-load-pct 200 --fitness-units unloaded --heavy-trials 2 --heavy-seconds 15 --heavy-direction-score forward --heavy-speed-m-s 0.25 --init results/champion.npz --push-point hip" ;;
+  *) echo "next_chunk.sh: RUN must be g1, g4, g6, g7, g8, g9, g10, g11, g12, g13, g14 or g15, got '$RUN'" >&2; exit 2 ;;
 esac
 D=${RUN_DIR:-runs/$RUN}
 R=$([ -d "$D/checkpoints" ] && echo --resume)  # a run's first chunk starts it
