@@ -128,12 +128,13 @@ def command(prog: str, argv) -> str:
 # --- one batched rollout ------------------------------------------------------------------------
 
 
-def sim_config(seconds: float, meta: dict | None = None) -> sim.SimConfig:
+def sim_config(seconds: float, meta: dict | None = None, **overrides) -> sim.SimConfig:
     """The SimConfig of every script: traces on, noise terms compiled in (e = 0 is a plain walk),
-    and the controller wiring and hop limit recorded in the genome's metadata `meta`."""
+    and the walk settings recorded in the genome's metadata `meta` (controller wiring, hop limit,
+    push point), each replaced by a non-None override (`genome.walk_settings`)."""
     n = max(1, round(seconds / TRACE_DT_S))
     return sim.SimConfig(seconds=n * TRACE_DT_S, record_every=RECORD_EVERY, noise=True,
-                         **genome.walk_settings(meta or {}))  # fmt: skip
+                         **genome.walk_settings(meta or {}, **overrides))  # fmt: skip
 
 
 def trial_keys(seed: int, trials: int) -> jax.Array:

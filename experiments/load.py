@@ -73,6 +73,13 @@ def parse(argv):
         default=20,
         help="load levels from 0 to --max-load (default 20)",
     )
+    p.add_argument(
+        "--push-point",
+        choices=sim.PUSH_POINTS,
+        default=None,
+        help="where the push acts on the torso: its centre of mass or the hip (default: as the "
+        "genome file records, else com)",
+    )
     return p.parse_args(argv)  # fmt: skip
 
 
@@ -280,7 +287,7 @@ def main(argv=None):
             evolution = evolve_more(run_dir, gen, args.extra_generations)
         args.genome = str(run_dir / evolve.CHAMPION_FILE)
         genes, meta = C.load_genome(PROG, args.genome)
-    cfg = C.sim_config(seconds, meta)
+    cfg = C.sim_config(seconds, meta, push_point=args.push_point)
 
     body_kg = C.body_mass_kg(genes)
     pct = np.linspace(0.0, args.max_load, args.walks)
@@ -298,6 +305,7 @@ def main(argv=None):
     data = {
         **C.header(PROG, argv, args, meta, cfg),
         "evolution": evolution,
+        "push_point": cfg.push_point,
         "velocity_m_s": args.velocity,
         "distance_m": args.distance,
         "body_mass_kg": body_kg,
@@ -332,7 +340,8 @@ def main(argv=None):
     fmt = lambda v: "n/a" if v is None else f"{v:.3f}"  # noqa: E731
     print(
         f"body {body_kg:.1f} kg; {args.walks} loads 0–{args.max_load:g} % × {n} trials over "
-        f"{args.distance:g} m at {args.velocity:g} m/s ({cfg.seconds:g} s)"
+        f"{args.distance:g} m at {args.velocity:g} m/s ({cfg.seconds:g} s), pushed at the "
+        f"{'hip' if cfg.push_point == 'hip' else 'torso COM'}"
     )
     print(
         f"  torque {fmt(first['torque_over_distance_nms'])} → "

@@ -135,6 +135,7 @@ def test_load(out):
     assert load.main(argv + ["--out", str(out)]) == 0
     d = read(out, "load")
     assert [r["load_pct"] for r in d["loads"]] == [0.0, 100.0, 200.0]
+    assert d["push_point"] == "com"  # the handset genome records none
     assert d["loads"][2]["load_kg"] == pytest.approx(2 * d["body_mass_kg"], rel=1e-6)
     assert d["torso_mass_kg"] == pytest.approx(32.0, abs=0.01)  # nominal body: 42 kg, 32 torso
     assert d["body_mass_kg"] == pytest.approx(42.0, abs=0.3)
@@ -293,6 +294,7 @@ BAD = [
     (noise, ["--levels", "-5,10"], "--levels"),
     (load, ["--run", "no/such/run"], "--run"),
     (load, ["--walks", "0"], "--walks"),
+    (load, ["--push-point", "toe"], "--push-point"),
 ]
 
 

@@ -36,7 +36,9 @@
 #     ran this on the CPU at 2 x 20 in session 21, where it stopped the unloaded cut, not the ratio's)
 #   L=540 RUN=g15 bash results/gpu_run/next_chunk.sh    # G15: G12 with --push-point hip (session 34:
 #     at the torso's COM the push's moment about the hips and ankles grows with the load and is
-#     58 % of the torque a 200 % load adds, results/probes/push_moment.json; at the hip it has none)
+#     58 % of the torque a 200 % load adds, results/probes/push_moment.json; at the hip it has none;
+#     but session 34 found one genome carries at nearly the same ratio pushed either way, A57's
+#     1.319 at the hip against 1.346 at the COM at 63 %, so run G13 and G14 first)
 # CHECK=1 (no GPU, no wheels) only asks tango.py --check whether the run folder takes the flags;
 # RUN_DIR overrides the folder (default runs/$RUN; tests/test_tango_cli.py checks each run).
 # First here: cp -r results/gpu_run/$RUN runs/$RUN if runs/$RUN is missing. Back here:

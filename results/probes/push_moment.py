@@ -32,7 +32,7 @@ params = body.from_genes(jnp.asarray(g[: body.NUM_GENES]))
 hip_h = float(params.standing_hip_height_m()) - body.ANKLE_HEIGHT_M  # hip above the ankle, m
 out = {"genome": a.genome, "velocity_m_s": 0.25, "moment": [], "hip_push": {}}
 
-cfg = sim.SimConfig(seconds=40.0, record_every=1, **settings)
+cfg = sim.SimConfig(seconds=40.0, record_every=1, **{**settings, "push_point": "com"})
 walk = jax.jit(lambda s: sim.rollout(body.base_model(), s, cfg))
 t0 = time.time()
 for pct in (0, 100, 200):
@@ -66,7 +66,7 @@ out["moment_wall_s"] = time.time() - t0
 
 
 def batch(seconds, speeds, loads, keys):
-    c = sim.SimConfig(seconds=seconds, push_point="hip", **settings)
+    c = sim.SimConfig(seconds=seconds, **{**settings, "push_point": "hip"})
     n = len(speeds)
     sc = jax.vmap(sim.scenario)(jnp.broadcast_to(jnp.asarray(g), (n, g.size)), keys,
                                 jnp.asarray(speeds, jnp.float32), jnp.zeros(n), jnp.zeros(n),
