@@ -46,8 +46,8 @@ class EvalConfig:
     ankle_torque_nm: float = controller.PAPER.ankle_torque_nm
     hip_torque_nm: float = controller.PAPER.hip_torque_nm
     max_flight_s: float = float("inf")  # sim.SimConfig.max_flight_s: a longer hop is a fall
-    # where the push acts (sim.PUSH_POINTS): the torso's COM ("com", default) or the hip ("hip");
-    # at the COM its moment is most of what a load adds to the hips' and ankles' torque (session 33)
+    # where the push acts (sim.PUSH_POINTS): the torso's COM ("com", default) or the hip ("hip",
+    # no moment about the hips; a genome carried at nearly the same ratio, EVOLUTION session 34)
     push_point: str = "com"
     # how a trial's forward and backward walks combine: "worse" (the paper's §5.1 step 4), "mean",
     # or one direction only ("forward", "backward": a curriculum stage; both are still walked)
