@@ -25,7 +25,14 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from tangojax import body, sim  # noqa: E402
-from tangojax.cli import fail, nonneg_float, nonneg_int, positive_float, positive_int  # noqa: E402
+from tangojax.cli import (  # noqa: E402
+    add_push_point_flag,
+    fail,
+    nonneg_float,
+    nonneg_int,
+    positive_float,
+    positive_int,
+)
 
 PROG = "load.py"
 PAPER = {"torque_0_pct_kg_m": 193, "torque_200_pct_kg_m": 292, "ratio": 292 / 193,
@@ -73,13 +80,7 @@ def parse(argv):
         default=20,
         help="load levels from 0 to --max-load (default 20)",
     )
-    p.add_argument(
-        "--push-point",
-        choices=sim.PUSH_POINTS,
-        default=None,
-        help="where the push acts on the torso: its centre of mass or the hip (default: as the "
-        "genome file records, else com)",
-    )
+    add_push_point_flag(p)
     return p.parse_args(argv)  # fmt: skip
 
 

@@ -261,7 +261,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     a(
         "--push-point",
-        choices=("com", "hip"),
+        choices=limits.PUSH_POINTS,
         default=None,
         help="biped: where the push acts on the torso: its centre of mass (com, default), which a "
         "load moves up, or the hip, where it exerts no moment about the hips (sim.push_xfrc; "

@@ -85,7 +85,13 @@ def add_walk_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--max-flight-s", type=positive_float, default=None,
                    help="a walk ends as a fall when both feet stay in the air longer than this "
                    "(s; default: as the genome file records, else no limit)")  # fmt: skip
-    p.add_argument("--push-point", choices=("com", "hip"), default=None,
+    add_push_point_flag(p)
+
+
+def add_push_point_flag(p: argparse.ArgumentParser) -> None:
+    """--push-point: where the push acts, overriding what a genome file records (load.py takes
+    only this one of the walk flags)."""
+    p.add_argument("--push-point", choices=limits.PUSH_POINTS, default=None,
                    help="where the push acts on the torso: its centre of mass or the hip (default: "
                    "as the genome file records, else com)")  # fmt: skip
 

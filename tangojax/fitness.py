@@ -15,7 +15,7 @@ import dataclasses
 import jax
 import jax.numpy as jnp
 
-from tangojax import body, controller, shard, sim
+from tangojax import body, controller, limits, shard, sim
 
 NUM_GENES = sim.NUM_GENES
 DIRECTION_SCORES = ("worse", "mean", "forward", "backward")
@@ -163,8 +163,7 @@ class EvalConfig:
         self.wiring().validate()
         if not self.max_flight_s > 0:
             raise ValueError(f"max_flight_s must be > 0, got {self.max_flight_s}")
-        if self.push_point not in sim.PUSH_POINTS:
-            raise ValueError(f"push_point must be one of {sim.PUSH_POINTS}: {self.push_point!r}")
+        limits.check_push_point(self.push_point)
         check_direction_score(self.direction_score)
 
 

@@ -9,7 +9,7 @@ import tempfile
 
 import numpy as np
 
-from tangojax import body, controller, sim
+from tangojax import body, controller, limits, sim
 
 _ASSIGN = re.compile(r"^\s*([a-z_]+)(?:\[(\w+)\])?\s*=\s*(\S+)\s*$")
 # tau and gain have one gene per evolved neuron, in controller.EVOLVED order: gene tau[6] is AV,
@@ -90,15 +90,13 @@ def hop_limit_s(meta: dict, override: float | None = None) -> float:
 
 def walk_settings(meta: dict, **overrides) -> dict:
     """`sim.SimConfig` keyword arguments (wiring, max_flight_s, push_point) a genome was evolved
-    with, from
-    its metadata; a non-None override (a `WALK_KEYS` name) replaces the recorded value.
+    with, from its metadata; a non-None override (a `WALK_KEYS` name) replaces the recorded value.
     ValueError if invalid."""
     unknown = set(overrides) - set(WALK_KEYS)
     if unknown:
         raise ValueError(f"unknown walk setting(s) {', '.join(sorted(unknown))}")
     push_point = overrides.get("push_point") or str(meta.get("eval_push_point", "com"))
-    if push_point not in sim.PUSH_POINTS:
-        raise ValueError(f"push_point must be one of {sim.PUSH_POINTS}, got {push_point!r}")
+    limits.check_push_point(push_point)
     return {
         "wiring": wiring(meta, **overrides),
         "max_flight_s": hop_limit_s(meta, overrides.get("max_flight_s")),

@@ -1,6 +1,7 @@
-"""Valid ranges of the controller's static wiring switches, in one place for the dataclass
-validator (`controller.Wiring.validate`) and the command-line flags (`cli.add_walk_flags`,
-`experiments/tango.py`). Free of jax, so that a bad flag fails before anything heavy loads."""
+"""Valid ranges of the controller's static wiring switches and the push points, in one place for
+the dataclass validators (`controller.Wiring.validate`, `fitness.EvalConfig.validate`) and the
+command-line flags (`cli.add_walk_flags`, `experiments/tango.py`). Free of jax, so that a bad
+flag fails before anything heavy loads."""
 
 from __future__ import annotations
 
@@ -13,6 +14,15 @@ WIRING_RANGES = {
     "ankle_torque_nm": (0.0, 1000.0, True, False),  # N·m per unit activation
     "hip_torque_nm": (0.0, 1000.0, True, False),  # N·m per unit activation of HT
 }
+
+# where the push acts on the torso body (sim.push_xfrc): its centre of mass or the hip
+PUSH_POINTS = ("com", "hip")
+
+
+def check_push_point(point: str) -> None:
+    """ValueError unless `point` is one of PUSH_POINTS."""
+    if point not in PUSH_POINTS:
+        raise ValueError(f"push_point must be one of {PUSH_POINTS}, got {point!r}")
 
 
 def text(name: str) -> str:

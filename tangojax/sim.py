@@ -16,7 +16,7 @@ import jax.numpy as jnp
 from flax import struct
 from mujoco import mjx
 
-from tangojax import body, controller, physics
+from tangojax import body, controller, limits, physics
 
 NUM_GENES = body.NUM_GENES + controller.NUM_GENES  # genome = body genes ++ controller genes
 
@@ -200,7 +200,7 @@ def make_body(base_model: mjx.Model, sc: Scenario, key: jax.Array, noise: bool =
     return body.apply(base_model, params), params, act_scale
 
 
-PUSH_POINTS = ("com", "hip")
+PUSH_POINTS = limits.PUSH_POINTS
 
 
 def push_xfrc(xpos, xipos, push_n, push_point: str = "com"):
@@ -208,8 +208,7 @@ def push_xfrc(xpos, xipos, push_n, push_point: str = "com"):
     of mass ("com") or at the hip ("hip", the body's frame origin), from the bodies' world frame
     origins xpos and COMs xipos (nbody, 3). xfrc_applied acts at the COM, so a force elsewhere adds
     the couple (point − COM) × F, whose y part for F along x is (point − COM)_z · F."""
-    if push_point not in PUSH_POINTS:
-        raise ValueError(f"push_point must be one of {PUSH_POINTS}, got {push_point!r}")
+    limits.check_push_point(push_point)
     xfrc = jnp.zeros((xpos.shape[0], 6)).at[body.TORSO, 0].set(push_n)
     if push_point == "hip":
         r_z = xpos[body.TORSO, 2] - xipos[body.TORSO, 2]
