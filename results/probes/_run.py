@@ -14,7 +14,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "experiments"))
 
 import load as L  # noqa: E402
 
-from tangojax import checkpoint, evolve, ga, genome, sim  # noqa: E402
+from tangojax import body, checkpoint, evolve, ga, genome, sim  # noqa: E402
 
 
 def latest_population(run: Path):
@@ -26,15 +26,17 @@ def latest_population(run: Path):
     return int(state.generation), pop, ga_cfg, meta
 
 
-def walks(seconds: float, meta: dict, genes, keys, speeds_m_s, loads_kg):
+def walks(seconds: float, meta: dict, genes, keys, speeds_m_s, loads_kg, **overrides):
     """ONE batched call: walk i is genes[i] (walks, genes) with keys[i], pushed to speeds_m_s[i]
     and loads_kg[i] on the torso, for `seconds`, wired as `meta` (a genome file's metadata)
-    records. A single key or speed is shared by every walk. Returns (host sim.Result, wall s)."""
+    records, a non-None override replacing a setting (`genome.walk_settings`, e.g.
+    push_point="hip"). A single key or speed is shared by every walk. Returns (host sim.Result,
+    wall s)."""
     genes = jnp.asarray(genes, jnp.float32)
     n = genes.shape[0]
     keys = jnp.broadcast_to(jnp.asarray(keys), (n, 2))
     speeds = jnp.broadcast_to(jnp.asarray(speeds_m_s, jnp.float32), (n,))
-    cfg = sim.SimConfig(seconds=seconds, **genome.walk_settings(meta))
+    cfg = sim.SimConfig(seconds=seconds, **genome.walk_settings(meta, **overrides))
     sc = jax.vmap(sim.scenario)(genes, keys, speeds, jnp.zeros(n), jnp.zeros(n),
                                 jnp.asarray(loads_kg, jnp.float32))  # fmt: skip
     t0 = time.time()
@@ -47,16 +49,36 @@ def _rollout(cfg: sim.SimConfig):
     return sim.make_batched_rollout(cfg)
 
 
-def speed_grid(seconds: float, meta: dict, genes, speeds_m_s, keys):
+def speed_grid(seconds: float, meta: dict, genes, speeds_m_s, keys, **overrides):
     """Every genome (n, genes) pushed to every speed (s,) with every key (t, 2), unloaded, for
-    `seconds`, in ONE batched call. Returns (fell or diverged (n, s, t), host sim.Result of the
-    walks flat in (n, s, t) order, wall s)."""
+    `seconds`, in ONE batched call (`overrides` as `walks` takes them). Returns (fell or
+    diverged (n, s, t), host sim.Result of the walks flat in (n, s, t) order, wall s)."""
     genes, keys = np.asarray(genes, np.float32), np.asarray(keys)
     n, s, t = len(genes), len(speeds_m_s), len(keys)
     res, wall = walks(seconds, meta, np.repeat(genes, s * t, axis=0), np.tile(keys, (n * s, 1)),
                       np.tile(np.repeat(np.asarray(speeds_m_s, np.float32), t), n),
-                      np.zeros(n * s * t, np.float32))  # fmt: skip
+                      np.zeros(n * s * t, np.float32), **overrides)  # fmt: skip
     return (np.asarray(res.fell) | np.asarray(res.diverged)).reshape(n, s, t), res, wall
+
+
+def traced_walk(meta: dict, genes, load_pct: float, seed: int, seconds: float,
+                speed_m_s: float = 0.25, **overrides):  # fmt: skip
+    """One walk of `genes` traced every step (sim.Trace), pushed to speed_m_s with load_pct % of
+    its body mass on the torso and key PRNGKey(seed), wired as `meta` records (`overrides` as
+    `walks` takes them). Returns (host Result, host Trace, the torso body's mass kg and its COM
+    above the hip m, both with the load)."""
+    cfg = sim.SimConfig(seconds=seconds, record_every=1, **genome.walk_settings(meta, **overrides))
+    load = float(sim.load_kg(genes, load_pct))
+    params = body.from_genes(jnp.asarray(genes[: body.NUM_GENES]))
+    mass, com, _ = body._segment_props(params.replace(torso_load_kg=jnp.float32(load)))[0]
+    sc = sim.scenario(genes, jax.random.PRNGKey(seed), speed_m_s, load_kg=load)
+    res, trace = jax.device_get(_traced(cfg)(sc))
+    return res, trace, float(mass), float(com[2])
+
+
+@functools.cache  # one compile per setting: the probes walk each load with it
+def _traced(cfg: sim.SimConfig):
+    return jax.jit(lambda sc: sim.rollout(body.base_model(), sc, cfg))
 
 
 def save_genome(path, genes, meta: dict, **provenance):

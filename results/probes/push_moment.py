@@ -6,7 +6,7 @@ walks when the push acts at the hip instead of the torso's centre of mass.
 Part 1 walks 40 s at 0.25 m/s with 0, 100 and 200 % load (keys 0 and 1) and sets beside the mean
 |τ| of the hips and of the ankles (both legs, N·m) the mean moment of the push about the hip,
 F · z_c · cos(pitch), and about the ankle, F · (standing hip height − ankle height + z_c), where
-z_c is the torso body's COM above the hip (`body._segment_props`, load included). The ankle
+z_c is the torso body's COM above the hip (`_run.traced_walk`, load included). The ankle
 figure is an estimate: it takes the stance leg as straight, as the champion's is (session 14).
 Part 2 walks the same genome with `SimConfig.push_point="hip"`: the 60 m course at 0 and 200 %
 and 20 s at ±0.1, ±0.2, ±0.3 m/s, 5 keys each.
@@ -19,6 +19,7 @@ import time
 import jax
 import jax.numpy as jnp
 import numpy as np
+from _run import speed_grid, traced_walk, walks
 
 from tangojax import body, genome, sim
 
@@ -27,21 +28,14 @@ p.add_argument("genome")
 p.add_argument("--out", required=True)
 a = p.parse_args()
 g, meta = genome.load(a.genome)
-settings = genome.walk_settings(meta)
 params = body.from_genes(jnp.asarray(g[: body.NUM_GENES]))
 hip_h = float(params.standing_hip_height_m()) - body.ANKLE_HEIGHT_M  # hip above the ankle, m
 out = {"genome": a.genome, "velocity_m_s": 0.25, "moment": [], "hip_push": {}}
 
-cfg = sim.SimConfig(seconds=40.0, record_every=1, **{**settings, "push_point": "com"})
-walk = jax.jit(lambda s: sim.rollout(body.base_model(), s, cfg))
 t0 = time.time()
 for pct in (0, 100, 200):
-    load = float(sim.load_kg(g, pct))
-    ((torso, *_),) = [body._segment_props(params.replace(torso_load_kg=jnp.float32(load)))]
-    zc = float(torso[1][2])  # torso body COM above the hip, m
     for seed in (0, 1):
-        sc = sim.scenario(g, jax.random.PRNGKey(seed), 0.25, load_kg=load)
-        res, tr = jax.device_get(walk(sc))
+        res, tr, _, zc = traced_walk(meta, g, pct, seed, 40.0, push_point="com")
         up = np.asarray(tr.alive)
         f, pitch = np.asarray(tr.push_force_n)[up], np.asarray(tr.qpos)[up, 2]
         tau = np.abs(np.asarray(tr.torque_nm)[up])
@@ -64,29 +58,13 @@ for pct in (0, 100, 200):
               f"{row['push_moment_ankle_nm']:.1f}), knees {row['knees_nm']:.1f}")  # fmt: skip
 out["moment_wall_s"] = time.time() - t0
 
-
-def batch(seconds, speeds, loads, keys):
-    c = sim.SimConfig(seconds=seconds, **{**settings, "push_point": "hip"})
-    n = len(speeds)
-    sc = jax.vmap(sim.scenario)(jnp.broadcast_to(jnp.asarray(g), (n, g.size)), keys,
-                                jnp.asarray(speeds, jnp.float32), jnp.zeros(n), jnp.zeros(n),
-                                jnp.asarray(loads, jnp.float32))  # fmt: skip
-    return jax.device_get(jax.jit(jax.vmap(lambda s: sim.rollout(body.base_model(), s, c)[0]))(sc))
-
-
 t0 = time.time()
-speeds = [v for v in (-0.3, -0.2, -0.1, 0.1, 0.2, 0.3) for _ in range(5)]
-keys = jnp.tile(jax.random.split(jax.random.PRNGKey(0), 5), (6, 1))
-r = batch(20.0, speeds, np.zeros(len(speeds)), keys)
-fell = np.asarray(r.fell).reshape(6, 5)
-out["hip_push"]["velocity_20s"] = {f"{v:+.1f}": int(fell[i].sum()) for i, v in
-                                   enumerate((-0.3, -0.2, -0.1, 0.1, 0.2, 0.3))}  # fmt: skip
-r = batch(
-    240.0,
-    [0.25, 0.25],
-    [0.0, float(sim.load_kg(g, 200))],
-    jax.random.split(jax.random.PRNGKey(0), 2),
-)
+speeds = (-0.3, -0.2, -0.1, 0.1, 0.2, 0.3)
+fell, _, _ = speed_grid(20.0, meta, g[None], speeds, jax.random.split(jax.random.PRNGKey(0), 5),
+                        push_point="hip")  # fmt: skip
+out["hip_push"]["velocity_20s"] = {f"{v:+.1f}": int(fell[0, i].sum()) for i, v in enumerate(speeds)}
+r, _ = walks(240.0, meta, np.stack([g, g]), jax.random.split(jax.random.PRNGKey(0), 2), 0.25,
+             [0.0, float(sim.load_kg(g, 200))], push_point="hip")  # fmt: skip
 course = {}
 for i, pct in enumerate(("0", "200")):
     course[pct] = {"distance_m": float(r.distance_m[i]), "fell": bool(r.fell[i]),

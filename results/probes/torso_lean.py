@@ -16,11 +16,10 @@ m g z_c sin θ + F z_c cos θ (COM push only), which they would hold if the tors
 import argparse
 import json
 
-import jax
-import jax.numpy as jnp
 import numpy as np
+from _run import traced_walk
 
-from tangojax import body, genome, sim
+from tangojax import genome, sim
 
 G_M_S2 = 9.81
 p = argparse.ArgumentParser()
@@ -30,17 +29,9 @@ a = p.parse_args()
 out = {"velocity_m_s": 0.25, "seconds": 40.0, "rows": []}
 for path in a.genomes:
     g, meta = genome.load(path)
-    settings = genome.walk_settings(meta)
-    params = body.from_genes(jnp.asarray(g[: body.NUM_GENES]))
     for point in sim.PUSH_POINTS:
-        cfg = sim.SimConfig(seconds=40.0, record_every=1, **{**settings, "push_point": point})
-        walk = jax.jit(lambda s, c=cfg: sim.rollout(body.base_model(), s, c))
         for pct in (0, 100, 200):
-            load = float(sim.load_kg(g, pct))
-            torso = body._segment_props(params.replace(torso_load_kg=jnp.float32(load)))[0]
-            m, zc = float(torso[0]), float(torso[1][2])
-            sc = sim.scenario(g, jax.random.PRNGKey(0), 0.25, load_kg=load)
-            res, tr = jax.device_get(walk(sc))
+            res, tr, m, zc = traced_walk(meta, g, pct, 0, 40.0, push_point=point)
             up = np.asarray(tr.alive)
             f, th = np.asarray(tr.push_force_n)[up], np.asarray(tr.qpos)[up, 2]
             tau = np.asarray(tr.torque_nm)[up]
