@@ -324,7 +324,7 @@ def random_scenarios(key, n: int):
 def raw_key_fitness(fitness_fn):
     """fitness_fn accepting a typed PRNG key (ga passes one) by handing it the raw key data.
 
-    fitness.trial_scenarios reshapes `split(key)` as if it were raw uint32 pairs.
+    trials.scenarios reshapes `split(key)` as if it were raw uint32 pairs.
     """
     import jax
     import jax.numpy as jnp
@@ -517,11 +517,11 @@ def _native_inputs(args, base):
     import jax
     import numpy as np
 
-    from tangojax import body, controller, fitness, sim
+    from tangojax import body, controller, fitness, sim, trials
 
     gcfg, ecfg, state = _ga_setup(args, base)
     genomes = np.asarray(state.genomes).reshape(-1, fitness.NUM_GENES)
-    sc = fitness.trial_scenarios(jax.random.PRNGKey(args.seed + 2), genomes, ecfg)
+    sc = trials.scenarios(jax.random.PRNGKey(args.seed + 2), genomes, ecfg)
     per = 2 * args.trials  # walks per individual
     idx = np.arange(args.cpu_rollouts) * (args.gen_rollouts // args.cpu_rollouts)
     genome_of = idx // per

@@ -85,6 +85,7 @@ EVAL_FLAGS = {
     "fast_weight": "--fast-weight",
     "fitness_units": "--fitness-units",
     "torque_measure": "--torque-measure",
+    "pitch_reference": "--pitch-reference",
 }
 # Evaluation settings added after runs were checkpointed, with the value those runs had: a
 # checkpoint without the key resumes as if it held this value.
@@ -110,6 +111,7 @@ LATER_EVAL_DEFAULTS = {
     "eval.ankle_torque_nm": 100.0,
     "eval.hip_torque_nm": 100.0,
     "eval.torque_measure": "applied",
+    "eval.pitch_reference": "upright",
     "select.trials": 0,  # champion selection (tangojax.champion) came later: runs had none
     "select.seed": 0,
 }  # min/max_speed_m_s were EvalConfig fields from the start, so every checkpoint records them
@@ -384,6 +386,15 @@ def build_parser() -> argparse.ArgumentParser:
         help="biped: which torque p of equation (2) is: what the servos applied (applied, "
         "default) or the maximum torque the network gave its motors each step, Fig. 2's "
         "input and ODE's fmax (cap), the one load.py's motors' cap ratio reads",
+    )
+    a(
+        "--pitch-reference",
+        choices=limits.PITCH_REFERENCES,
+        default=None,
+        help="biped: what x of equation (2) measures the torso's pitch from: upright (mean "
+        "|pitch|, the paper, default) or push, the lean at which gravity cancels the push's "
+        "moment about the hip, so that leaning into the push is not charged (sim.push_lean_rad; "
+        "EVOLUTION.md, session 35)",
     )
     a(
         "--select-trials",

@@ -87,6 +87,8 @@ def walk(genes, velocity, seconds, seed=0, noise=0.0, load_pct=0.0, one_sided=Tr
         "mean_torque": float(r.mean_torque_nm),
         "mean_push_force": float(r.mean_push_force_n),
         "mean_abs_pitch": float(r.mean_abs_pitch_rad),
+        # x with --pitch-reference push: from the lean that cancels the push's moment
+        "mean_abs_pitch_from_push_lean": float(r.mean_abs_pitch_from_push_lean_rad),
         "mean_abs_hip_acc_z": float(r.mean_abs_hip_acc_z_m_s2),
         "load_kg": load_kg,
         "noise": noise,
@@ -136,8 +138,9 @@ def main(argv=None):
           f"({wall:.1f} s incl. compile)")  # fmt: skip
     ft = out["fitness_terms"]
     print(f"  eq. (2) terms (body units): t {ft['t']:.2f} s, p {ft['p']:.3f}, z {ft['z']:.3f}, "
-          f"x {ft['x']:.3f} rad, f {ft['f']:.3f}; reflex pulses L {out['reflex_fires'][0]}, "
-          f"R {out['reflex_fires'][1]}")  # fmt: skip
+          f"x {ft['x']:.3f} rad (from the push-cancelling lean "
+          f"{out['mean_abs_pitch_from_push_lean']:.3f}), f {ft['f']:.3f}; reflex pulses L "
+          f"{out['reflex_fires'][0]}, R {out['reflex_fires'][1]}")  # fmt: skip
     if args.json:
         print(json.dumps(out))
     return 0

@@ -1,7 +1,7 @@
 """Champion selection on one fixed scenario set (optional; the paper keeps the best score).
 
 Higher is better. The GA compares the individuals of one generation fairly: they all walk the
-same draws of speed, load and noise (`fitness.trial_scenarios`). But those draws change from
+same draws of speed, load and noise (`trials.scenarios`). But those draws change from
 generation to generation, so "the best score of any generation" favours a generation whose
 draws were easy (light loads, gentle speeds). With `GAConfig.select_top = k > 0`, each
 generation's k best by training fitness become candidates; they walk the SAME scenarios (one

@@ -16,11 +16,14 @@ import jax
 import jax.numpy as jnp
 
 from tangojax import body, controller, limits, shard, sim
+from tangojax.trials import fast_trials_mask, heavy_trials_mask
+from tangojax.trials import scenarios as trial_scenarios
 
 NUM_GENES = sim.NUM_GENES
 DIRECTION_SCORES = ("worse", "mean", "forward", "backward")
 FITNESS_UNITS = ("body", "unloaded", "si")
 TORQUE_MEASURES = ("applied", "cap")
+PITCH_REFERENCES = limits.PITCH_REFERENCES
 
 
 @dataclasses.dataclass(frozen=True)
@@ -36,6 +39,10 @@ class EvalConfig:
     # maximum torque the network gave its motors, Fig. 2's input and ODE's fmax, which ODE does
     # not report back; sim.Result.mean_torque_cap_nm): TORQUE_MEASURES
     torque_measure: str = "applied"
+    # what x of equation (2) measures the torso's pitch from (PITCH_REFERENCES): "upright" (mean
+    # |pitch|, the paper) or "push", the lean at which gravity cancels the push's moment about
+    # the hip (sim.push_lean_rad), so that leaning into the push is not charged (session 35)
+    pitch_reference: str = "upright"
     internal_noise: float = 0.0  # e of equation (3) during evolution (fraction)
     external_noise: float = 0.0  # e of equation (4) during evolution (fraction)
     early_exit: bool = True  # stop a batch once all its walks fell (sim.SimConfig.early_exit)
@@ -164,10 +171,12 @@ class EvalConfig:
         if not self.max_flight_s > 0:
             raise ValueError(f"max_flight_s must be > 0, got {self.max_flight_s}")
         limits.check_push_point(self.push_point)
+        limits.check_pitch_reference(self.pitch_reference)
         check_direction_score(self.direction_score)
 
 
-def fitness_from_result(r: sim.Result, units: str = "body", torque: str = "applied") -> jax.Array:
+def fitness_from_result(r: sim.Result, units: str = "body", torque: str = "applied",
+                        pitch: str = "upright") -> jax.Array:  # fmt: skip
     """Equation (2): t · 1/(1+p) · 1/(1+z) · 1/(1+x) · 1/(1+f); 0 for a diverged walk.
 
     The paper leaves the units of p, z and f open (ODE units). With `units="si"` they are N·m,
@@ -178,15 +187,17 @@ def fitness_from_result(r: sim.Result, units: str = "body", torque: str = "appli
     units, so the torque of carrying is measured against the heavier weight and costs less p
     per N·m; `units="unloaded"` takes m without the load, so p counts every N·m alike, as Fig. 6
     does (and f the push), the same as "body" when nothing is carried. `torque` picks p's
-    torque (`EvalConfig.torque_measure`).
+    torque (`EvalConfig.torque_measure`), `pitch` x's reference (`EvalConfig.pitch_reference`).
     """
-    t, p, z, x, f = fitness_terms(r, units, torque)
+    t, p, z, x, f = fitness_terms(r, units, torque, pitch)
     fit = t / (1.0 + p) / (1.0 + z) / (1.0 + x) / (1.0 + f)
     return jnp.where(r.diverged | ~jnp.isfinite(fit), 0.0, fit)
 
 
-def fitness_terms(r: sim.Result, units: str = "body", torque: str = "applied"):
-    """(t, p, z, x, f) of equation (2) in `units`, p of `torque` (see `fitness_from_result`):
+def fitness_terms(r: sim.Result, units: str = "body", torque: str = "applied",
+                  pitch: str = "upright"):  # fmt: skip
+    """(t, p, z, x, f) of equation (2) in `units`, p of `torque`, x from `pitch`'s reference
+    (see `fitness_from_result`):
     each penalty divides the fitness by 1 + its value, so the largest one costs the most."""
     if torque not in TORQUE_MEASURES:
         raise ValueError(f"torque must be one of {', '.join(TORQUE_MEASURES)}, got {torque!r}")
@@ -198,7 +209,9 @@ def fitness_terms(r: sim.Result, units: str = "body", torque: str = "applied"):
         p, z, f = p / (weight * r.hip_height_m), z / sim.GRAVITY_M_S2, f / weight
     elif units != "si":
         raise ValueError(f"units must be one of {', '.join(FITNESS_UNITS)}, got {units!r}")
-    return r.seconds_walked, p, z, r.mean_abs_pitch_rad, f
+    limits.check_pitch_reference(pitch)
+    x = r.mean_abs_pitch_rad if pitch == "upright" else r.mean_abs_pitch_from_push_lean_rad
+    return r.seconds_walked, p, z, x, f
 
 
 def combine_directions(per_dir: jax.Array, how: str = "worse") -> jax.Array:
@@ -215,68 +228,6 @@ def check_direction_score(how: str, name: str = "direction_score") -> None:
     """ValueError naming `name` unless `how` is one of DIRECTION_SCORES."""
     if how not in DIRECTION_SCORES:
         raise ValueError(f"{name} must be one of {', '.join(DIRECTION_SCORES)}, got {how!r}")
-
-
-def heavy_trials_mask(cfg: EvalConfig) -> jax.Array:
-    """(trials,) bool: the heavy trials (`EvalConfig.heavy_trials`, the last ones)."""
-    return jnp.arange(cfg.trials) >= cfg.trials - cfg.heavy_trials
-
-
-def fast_trials_mask(cfg: EvalConfig) -> jax.Array:
-    """(trials,) bool: the fast trials (`EvalConfig.fast_trials`, after the standing ones)."""
-    i = jnp.arange(cfg.trials)
-    return (i >= cfg.standing_trials) & (i < cfg.standing_trials + cfg.fast_trials)
-
-
-def fast_speeds_m_s(cfg: EvalConfig) -> jax.Array:
-    """(trials,) push target of each fast trial, m/s (0 elsewhere): `fast_speed_m_s` (or
-    `max_speed_m_s`), or evenly from `fast_min_speed_m_s` up to it."""
-    top = cfg.fast_top_speed_m_s()
-    lo = (cfg.fast_min_speed_m_s or top) if cfg.fast_trials > 1 else top
-    j = jnp.arange(cfg.trials) - cfg.standing_trials  # the j-th fast trial
-    v = lo + (top - lo) * j / max(cfg.fast_trials - 1, 1)  # lo == top: exactly top
-    return jnp.where(fast_trials_mask(cfg), v, 0.0).astype(jnp.float32)
-
-
-def trial_scenarios(key: jax.Array, genomes: jax.Array, cfg: EvalConfig) -> sim.Scenario:
-    """Flat (n · trials · 2) scenarios: index ((i · trials) + t) · 2 + direction (0 fwd, 1 bwd)."""
-    n = genomes.shape[0]
-    k_speed, k_run = jax.random.split(key)
-    k_load = jax.random.fold_in(k_speed, 1)  # its own stream: the speed draws stay as they were
-    speeds = jax.random.uniform(
-        k_speed, (cfg.trials, 2), minval=cfg.min_speed_m_s, maxval=cfg.max_speed_m_s
-    )
-    speeds = jnp.where(jnp.arange(cfg.trials)[:, None] < cfg.standing_trials, 0.0, speeds)
-    heavy = heavy_trials_mask(cfg)[:, None]  # (trials, 1)
-    if cfg.heavy_speed_m_s > 0:  # static
-        speeds = jnp.where(heavy, cfg.heavy_speed_m_s, speeds)
-    fast = fast_trials_mask(cfg)[:, None]  # (trials, 1)
-    if cfg.fast_trials:  # static
-        speeds = jnp.where(fast, fast_speeds_m_s(cfg)[:, None], speeds)
-    target = speeds * jnp.array([1.0, -1.0])  # (trials, 2), signed
-    keys = jax.random.split(k_run, (cfg.trials, 2))  # raw or typed keys alike
-    rep = lambda a: jnp.broadcast_to(a, (n,) + a.shape).reshape((-1,) + a.shape[2:])  # noqa: E731
-    genes = genomes.astype(jnp.float32)
-    flat_genes = jnp.repeat(genes, cfg.trials * 2, axis=0)
-    m = flat_genes.shape[0]
-    full = lambda v: jnp.full((m,), v, jnp.float32)  # noqa: E731
-    load_kg = full(0.0)
-    if cfg.max_load_pct > 0:  # static: the paper's unloaded evaluation draws nothing
-        frac = jax.random.uniform(k_load, (cfg.trials, 1), maxval=cfg.max_load_pct / 100)
-        frac = jnp.where(heavy, cfg.max_load_pct / 100, frac)  # the other trials keep their draws
-        frac = jnp.where(fast, 0.0, frac)  # the velocity test (Fig. 4) walks unloaded
-        mass_kg = jax.vmap(sim.body_mass_kg)(genes)
-        load_kg = (mass_kg[:, None, None] * jnp.broadcast_to(frac, (cfg.trials, 2))).reshape(-1)
-    return sim.Scenario(
-        genes=flat_genes,
-        key=rep(keys),
-        target_velocity_m_s=rep(target),
-        internal_noise=full(cfg.internal_noise),
-        external_noise=full(cfg.external_noise),
-        load_kg=load_kg,
-        duration_s=rep(jnp.where(heavy, cfg.heavy_seconds or cfg.episode_seconds,
-                                 jnp.full((cfg.trials, 2), cfg.episode_seconds, jnp.float32))),
-    )  # fmt: skip
 
 
 def _walker(cfg: EvalConfig, base_model, mesh):
@@ -323,7 +274,7 @@ def _reduce(res: sim.Result, n: int, cfg: EvalConfig):
     """Flat walks of n genomes -> (fitness (n,), Result (n, trials, 2))."""
     axes = (n, cfg.trials, 2)  # (individual, trial, direction, …)
     res = jax.tree.map(lambda a: a.reshape(axes + a.shape[1:]), res)
-    per_dir = fitness_from_result(res, cfg.fitness_units, cfg.torque_measure)
+    per_dir = fitness_from_result(res, cfg.fitness_units, cfg.torque_measure, cfg.pitch_reference)
     per_trial = combine_directions(per_dir, cfg.direction_score)
     if cfg.heavy_direction_score not in ("", cfg.direction_score):  # static
         heavy_score = combine_directions(per_dir, cfg.heavy_direction_score)

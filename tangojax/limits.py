@@ -1,7 +1,7 @@
-"""Valid ranges of the controller's static wiring switches and the push points, in one place for
-the dataclass validators (`controller.Wiring.validate`, `fitness.EvalConfig.validate`) and the
-command-line flags (`cli.add_walk_flags`, `experiments/tango.py`). Free of jax, so that a bad
-flag fails before anything heavy loads."""
+"""Valid ranges of the controller's static wiring switches, the push points and x's pitch
+references, in one place for the dataclass validators (`controller.Wiring.validate`,
+`fitness.EvalConfig.validate`) and the command-line flags (`cli.add_walk_flags`,
+`experiments/tango.py`). Free of jax, so that a bad flag fails before anything heavy loads."""
 
 from __future__ import annotations
 
@@ -23,6 +23,17 @@ def check_push_point(point: str) -> None:
     """ValueError unless `point` is one of PUSH_POINTS."""
     if point not in PUSH_POINTS:
         raise ValueError(f"push_point must be one of {PUSH_POINTS}, got {point!r}")
+
+
+# what x of equation (2) measures the torso's pitch from (fitness.EvalConfig.pitch_reference):
+# upright (the paper) or the lean that cancels the push's moment about the hip (sim.push_lean_rad)
+PITCH_REFERENCES = ("upright", "push")
+
+
+def check_pitch_reference(reference: str) -> None:
+    """ValueError unless `reference` is one of PITCH_REFERENCES."""
+    if reference not in PITCH_REFERENCES:
+        raise ValueError(f"pitch_reference must be one of {PITCH_REFERENCES}, got {reference!r}")
 
 
 def text(name: str) -> str:

@@ -102,6 +102,9 @@ class Result:
     mean_torque_nm: jax.Array  # p: mean Σ|τ| over the six joints
     mean_abs_hip_acc_z_m_s2: jax.Array  # z: mean |vertical hip acceleration|
     mean_abs_pitch_rad: jax.Array  # x: mean |torso pitch| ("rotation of the hip")
+    # x measured from the lean that cancels the push's moment about the hip (push_lean_rad):
+    # mean |pitch − that lean| (rad), fitness.EvalConfig.pitch_reference "push" (session 35)
+    mean_abs_pitch_from_push_lean_rad: jax.Array
     mean_push_force_n: jax.Array  # f: mean |push force|
     torque_integral_nms: jax.Array  # ∫ Σ|τ| dt
     torque_by_joint_nms: jax.Array  # (6,) ∫ |τ| dt of hip, knee, ankle left, then right
@@ -168,8 +171,8 @@ class _Carry:
     alive: jax.Array
     diverged: jax.Array
     t_walked: jax.Array
-    sums: jax.Array  # (14,) Σ torque, Σ|acc z|, Σ|pitch|, Σ|F|, Σ|τ·ω|, count, Σ both feet up,
-    # then Σ|τ| of each of the six joints, then Σ of the six torque caps
+    sums: jax.Array  # (15,) Σ torque, Σ|acc z|, Σ|pitch|, Σ|F|, Σ|τ·ω|, count, Σ both feet up,
+    # then Σ|τ| of each of the six joints, Σ of the six torque caps, Σ|pitch − push lean|
     feet: FootState
     x_start: jax.Array  # hip x at t = 0 (m)
     x_last: jax.Array  # hip x at the last walked step (m)
@@ -216,6 +219,17 @@ def push_xfrc(xpos, xipos, push_n, push_point: str = "com"):
     return xfrc
 
 
+def push_lean_rad(push_n, torso_kg, push_point: str = "com"):
+    """The torso pitch (rad, + forward) at which gravity cancels the push's moment about the hip:
+    m g z_c sin θ + F z_c cos θ = 0, so tan θ = −F / (m g) with m the torso body's mass, load
+    included; 0 for a push at the hip, which has no moment about it. A pushed walk that leans
+    so needs no static hip torque (results/probes/torso_lean.py, session 34)."""
+    limits.check_push_point(push_point)
+    if push_point == "hip":
+        return jnp.zeros_like(push_n)
+    return jnp.arctan2(-push_n, torso_kg * GRAVITY_M_S2)
+
+
 def rollout(base_model: mjx.Model, sc: Scenario, cfg: SimConfig):
     """Simulate one scenario; returns `Result` (and a `Trace` if cfg.record_every > 0)."""
     k_body, k_ctrl, k_run = jax.random.split(sc.key, 3)
@@ -228,7 +242,7 @@ def rollout(base_model: mjx.Model, sc: Scenario, cfg: SimConfig):
     zero = jnp.zeros((), jnp.float32)
     feet0 = FootState(jnp.zeros(2, bool), jnp.zeros(2), jnp.zeros(2))
     carry0 = _Carry(d0, physics.read_sensors(m, d0), controller.init_state(k_ctrl), zero,
-                    jnp.bool_(True), jnp.bool_(False), zero, jnp.zeros(14), feet0,
+                    jnp.bool_(True), jnp.bool_(False), zero, jnp.zeros(15), feet0,
                     d0.qpos[0], d0.qpos[0], jnp.zeros(2), zero)  # fmt: skip
 
     def step(c: _Carry, i):
@@ -253,6 +267,7 @@ def rollout(base_model: mjx.Model, sc: Scenario, cfg: SimConfig):
                         lo * cfg.push_max_n, hi * cfg.push_max_n)  # fmt: skip
         # eq. (4) external noise, e read in percent: (rand − 0.5)·0.5·(100 e) N along x and z
         xfrc = push_xfrc(d.xpos, d.xipos, push, cfg.push_point)
+        lean = push_lean_rad(push, m.body_mass[body.TORSO], cfg.push_point)
         if cfg.noise:
             ext = (jax.random.uniform(k_ext, (2,)) - 0.5) * 0.5 * (100.0 * sc.external_noise)
             xfrc = xfrc.at[body.TORSO, 0].add(ext[0]).at[body.TORSO, 2].set(ext[1])
@@ -278,7 +293,8 @@ def rollout(base_model: mjx.Model, sc: Scenario, cfg: SimConfig):
         row = jnp.concatenate([jnp.stack([
             jnp.abs(tau).sum(), jnp.abs(d_new.qacc[1]), jnp.abs(d_new.qpos[2]), jnp.abs(push),
             jnp.abs(tau * omega).sum(), 1.0, jnp.all(feet.in_air).astype(jnp.float32)]),
-            jnp.abs(tau), t_max.sum(keepdims=True)])  # fmt: skip
+            jnp.abs(tau), t_max.sum(keepdims=True),
+            jnp.abs(d_new.qpos[2] - lean).reshape(1)])  # fmt: skip
         row = jnp.where(jnp.isfinite(row), row, 0.0)
         sums = c.sums + count * row
 
@@ -327,6 +343,7 @@ def rollout(base_model: mjx.Model, sc: Scenario, cfg: SimConfig):
         mean_torque_nm=c.sums[0] / n,
         mean_abs_hip_acc_z_m_s2=c.sums[1] / n,
         mean_abs_pitch_rad=c.sums[2] / n,
+        mean_abs_pitch_from_push_lean_rad=c.sums[14] / n,
         mean_push_force_n=c.sums[3] / n,
         # sums[0] stays a sum of its own rather than Σ of the six joints' sums: the fitness's p
         # keeps its float32 rounding, so earlier runs resume bit for bit

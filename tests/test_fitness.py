@@ -7,14 +7,15 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from tangojax import body, fitness, genome, sim
+from tangojax import body, fitness, genome, sim, trials
 
 CFG = fitness.EvalConfig(trials=2, episode_seconds=0.3)
 
 
 def result(**kw):
     base = dict(seconds_walked=10.0, fell=False, diverged=False, mean_torque_nm=1.0,
-                mean_abs_hip_acc_z_m_s2=0.5, mean_abs_pitch_rad=0.25, mean_push_force_n=3.0,
+                mean_abs_hip_acc_z_m_s2=0.5, mean_abs_pitch_rad=0.25,
+                mean_abs_pitch_from_push_lean_rad=0.125, mean_push_force_n=3.0,
                 torque_integral_nms=0.0, torque_by_joint_nms=[0.0] * 6, torque_cap_integral_nms=0.0,
                 mean_torque_cap_nm=2.0, mechanical_work_j=0.0, steps_forward=0.0,
                 steps_backward=0.0, distance_m=0.0, mean_velocity_m_s=0.0, body_mass_kg=40.0,
@@ -74,7 +75,7 @@ def test_population_evaluation(evaluate):
     per_dir = np.asarray(fitness.fitness_from_result(res, CFG.fitness_units))
     np.testing.assert_allclose(np.asarray(fit), per_dir.min(axis=2).mean(axis=1), rtol=1e-6)
     # forward trials are pushed forward, backward ones backward; all individuals meet the same
-    sc = fitness.trial_scenarios(jax.random.PRNGKey(0), genomes, CFG)
+    sc = trials.scenarios(jax.random.PRNGKey(0), genomes, CFG)
     v = np.asarray(sc.target_velocity_m_s).reshape(3, CFG.trials, 2)
     assert np.all(v[..., 0] > 0) and np.all(v[..., 1] < 0)
     assert np.all(np.abs(v) >= CFG.min_speed_m_s) and np.all(np.abs(v) <= CFG.max_speed_m_s)
@@ -109,7 +110,7 @@ def test_standing_trials_are_unpushed_and_the_rest_keep_their_draws():
     genomes = population()
 
     def targets(cfg):  # (individual, trial, direction) m/s
-        sc = fitness.trial_scenarios(jax.random.PRNGKey(4), genomes, cfg)
+        sc = trials.scenarios(jax.random.PRNGKey(4), genomes, cfg)
         return np.asarray(sc.target_velocity_m_s).reshape(3, cfg.trials, 2)
 
     cfg = fitness.EvalConfig(trials=3, standing_trials=1)
@@ -123,8 +124,8 @@ def test_standing_trials_are_unpushed_and_the_rest_keep_their_draws():
 def test_training_loads_are_a_shared_fraction_of_each_body_and_leave_speeds_alone():
     genomes = population()
     cfg = fitness.EvalConfig(trials=4, max_load_pct=50.0)
-    sc = fitness.trial_scenarios(jax.random.PRNGKey(4), genomes, cfg)
-    sc0 = fitness.trial_scenarios(jax.random.PRNGKey(4), genomes, fitness.EvalConfig(trials=4))
+    sc = trials.scenarios(jax.random.PRNGKey(4), genomes, cfg)
+    sc0 = trials.scenarios(jax.random.PRNGKey(4), genomes, fitness.EvalConfig(trials=4))
     np.testing.assert_array_equal(sc.target_velocity_m_s, sc0.target_velocity_m_s)
     assert np.all(np.asarray(sc0.load_kg) == 0.0)
     mass = lambda g: float(body.from_genes(g[: body.NUM_GENES]).total_mass_kg())  # noqa: E731
@@ -152,7 +153,7 @@ def test_heavy_trials_carry_the_full_load_and_the_other_trials_keep_their_draws(
     genomes = population()
 
     def loads(cfg):  # (individual, trial, direction) kg, and the targets (m/s)
-        sc = fitness.trial_scenarios(jax.random.PRNGKey(4), genomes, cfg)
+        sc = trials.scenarios(jax.random.PRNGKey(4), genomes, cfg)
         shape = (3, cfg.trials, 2)
         return np.asarray(sc.load_kg).reshape(shape), np.asarray(sc.target_velocity_m_s)
 
@@ -186,7 +187,7 @@ def test_heavy_seconds_lengthen_only_the_heavy_trials():
     genomes = population(n=1)
     cfg = fitness.EvalConfig(trials=2, episode_seconds=0.2, max_load_pct=50.0, heavy_trials=1,
                              heavy_seconds=0.4)  # fmt: skip
-    dur = np.asarray(fitness.trial_scenarios(jax.random.PRNGKey(4), genomes, cfg).duration_s)
+    dur = np.asarray(trials.scenarios(jax.random.PRNGKey(4), genomes, cfg).duration_s)
     np.testing.assert_allclose(dur, [0.2, 0.2, 0.4, 0.4])  # (trial, direction) of the one genome
     assert cfg.longest_seconds() == 0.4 and cfg.sim_config().n_steps == round(0.4 / 0.005)
     _, res = fitness.make_evaluate(cfg)(jax.random.PRNGKey(4), genomes)
@@ -202,9 +203,9 @@ def test_heavy_seconds_lengthen_only_the_heavy_trials():
 def test_heavy_trials_can_be_scored_forward_at_their_own_speed():
     cfg = fitness.EvalConfig(trials=3, standing_trials=1, max_load_pct=200.0, heavy_trials=1,
                              heavy_direction_score="forward", heavy_speed_m_s=0.25)  # fmt: skip
-    v = np.asarray(fitness.trial_scenarios(jax.random.PRNGKey(4), population(), cfg)
+    v = np.asarray(trials.scenarios(jax.random.PRNGKey(4), population(), cfg)
                    .target_velocity_m_s).reshape(3, 3, 2)  # fmt: skip
-    v0 = np.asarray(fitness.trial_scenarios(jax.random.PRNGKey(4), population(), fitness.EvalConfig(
+    v0 = np.asarray(trials.scenarios(jax.random.PRNGKey(4), population(), fitness.EvalConfig(
         trials=3, standing_trials=1)).target_velocity_m_s).reshape(3, 3, 2)  # fmt: skip
     np.testing.assert_array_equal(v[:, 2], np.broadcast_to([0.25, -0.25], (3, 2)))
     np.testing.assert_array_equal(v[:, :2], v0[:, :2])
@@ -267,7 +268,7 @@ def test_fast_weight_weighs_only_the_fast_trials_beside_the_heavy_ones():
 def test_fast_trials_are_pushed_to_their_speed_unloaded_and_kept_by_selection():
     cfg = fitness.EvalConfig(trials=5, standing_trials=1, fast_trials=2, max_speed_m_s=0.35,
                              max_load_pct=200.0, heavy_trials=1)  # fmt: skip
-    sc = fitness.trial_scenarios(jax.random.PRNGKey(4), population(), cfg)
+    sc = trials.scenarios(jax.random.PRNGKey(4), population(), cfg)
     v = np.asarray(sc.target_velocity_m_s).reshape(3, 5, 2)
     load = np.asarray(sc.load_kg).reshape(3, 5, 2)
     np.testing.assert_array_equal(v[:, 0], 0.0)  # standing
@@ -277,7 +278,7 @@ def test_fast_trials_are_pushed_to_their_speed_unloaded_and_kept_by_selection():
     mass = np.asarray(jax.vmap(sim.body_mass_kg)(population()))
     np.testing.assert_allclose(load[:, 4], np.broadcast_to(2.0 * mass[:, None], (3, 2)), rtol=1e-6)
     assert np.all(load[:, 3] > 0) and np.all(load[:, 0] > 0)  # drawn loads elsewhere
-    own = fitness.trial_scenarios(jax.random.PRNGKey(4), population(),
+    own = trials.scenarios(jax.random.PRNGKey(4), population(),
                                   dataclasses.replace(cfg, fast_speed_m_s=0.3))  # fmt: skip
     np.testing.assert_array_equal(
         np.asarray(own.target_velocity_m_s).reshape(3, 5, 2)[:, 1:3],
@@ -294,7 +295,7 @@ def test_fast_trials_are_pushed_to_their_speed_unloaded_and_kept_by_selection():
 def test_fast_trials_spread_from_the_min_speed_to_the_fast_speed():
     cfg = fitness.EvalConfig(trials=6, standing_trials=1, fast_trials=3, fast_speed_m_s=0.3,
                              fast_min_speed_m_s=0.2, max_speed_m_s=0.35)  # fmt: skip
-    sc = fitness.trial_scenarios(jax.random.PRNGKey(4), population(), cfg)
+    sc = trials.scenarios(jax.random.PRNGKey(4), population(), cfg)
     v = np.asarray(sc.target_velocity_m_s).reshape(3, 6, 2)
     want = np.float32([[0.2, -0.2], [0.25, -0.25], [0.3, -0.3]])
     np.testing.assert_allclose(v[:, 1:4], np.broadcast_to(want, (3, 3, 2)), rtol=1e-6)
@@ -302,7 +303,7 @@ def test_fast_trials_spread_from_the_min_speed_to_the_fast_speed():
     np.testing.assert_array_equal(v[:, 0], 0.0)
     # the drawn and standing trials are those of the same config without the spread
     flat = np.asarray(
-        fitness.trial_scenarios(
+        trials.scenarios(
             jax.random.PRNGKey(4), population(), dataclasses.replace(cfg, fast_min_speed_m_s=0.0)
         ).target_velocity_m_s
     )
@@ -313,7 +314,7 @@ def test_fast_trials_spread_from_the_min_speed_to_the_fast_speed():
     assert fitness.select_config(cfg, 12).fast_min_speed_m_s == 0.2
     one = fitness.select_config(cfg, 2)
     assert one.fast_trials == 1
-    np.testing.assert_allclose(np.asarray(fitness.fast_speeds_m_s(one))[one.standing_trials], 0.3)
+    np.testing.assert_allclose(np.asarray(trials.fast_speeds_m_s(one))[one.standing_trials], 0.3)
     with pytest.raises(ValueError, match="fast_min_speed_m_s must be in"):
         fitness.make_evaluate(dataclasses.replace(cfg, fast_min_speed_m_s=0.31))
     with pytest.raises(ValueError, match="fast_min_speed_m_s needs fast_trials"):
@@ -323,7 +324,7 @@ def test_fast_trials_spread_from_the_min_speed_to_the_fast_speed():
 def test_by_duration_sorts_the_walks_and_puts_the_results_back():
     cfg = fitness.EvalConfig(trials=3, episode_seconds=0.2, max_load_pct=50.0, heavy_trials=1,
                              heavy_seconds=0.5)  # fmt: skip
-    sc = fitness.trial_scenarios(jax.random.PRNGKey(4), population(), cfg)
+    sc = trials.scenarios(jax.random.PRNGKey(4), population(), cfg)
     seen = []
 
     def walks(s):  # stands in for the rollout: one number per walk, from its own scenario
@@ -391,3 +392,23 @@ def test_push_point_reaches_the_walks_and_a_bad_one_is_refused():
     fitness.EvalConfig(push_point="hip").validate()
     with pytest.raises(ValueError, match="push_point must be one of"):
         fitness.EvalConfig(push_point="toe").validate()
+
+
+def test_pitch_reference_picks_x_and_reaches_the_score_and_the_selection():
+    """--pitch-reference push: x is the mean gap to the push-cancelling lean (0.125 rad in
+    `result()`) instead of the mean |pitch| (0.25), so the same walks score higher by
+    (1 + 0.25) / (1 + 0.125); the champion's selection keeps the reference."""
+    assert float(fitness.fitness_terms(result(), "si")[3]) == 0.25
+    assert float(fitness.fitness_terms(result(), "si", "applied", "push")[3]) == 0.125
+    up = float(fitness.fitness_from_result(result()))
+    push = float(fitness.fitness_from_result(result(), pitch="push"))
+    assert push == pytest.approx(up * 1.25 / 1.125, rel=1e-6)
+    cfg = fitness.EvalConfig(trials=2, pitch_reference="push")
+    flat = jax.tree.map(lambda a: jnp.broadcast_to(a, (4,) + a.shape), result())
+    got, _ = fitness._reduce(flat, 1, cfg)
+    assert float(got[0]) == pytest.approx(push, rel=1e-6)
+    assert fitness.select_config(cfg, 4).pitch_reference == "push"
+    with pytest.raises(ValueError, match="pitch_reference must be one of"):
+        fitness.EvalConfig(pitch_reference="tilt").validate()
+    with pytest.raises(ValueError, match="pitch_reference"):
+        fitness.fitness_terms(result(), pitch="tilt")

@@ -287,3 +287,31 @@ def test_a_push_at_the_hip_is_mujocos_force_at_that_point():
     assert rise_m > 0.1 and abs(qfrc["com"][2]) == pytest.approx(f_n * rise_m, rel=1e-6)
     with pytest.raises(ValueError, match="push_point"):
         sim.push_xfrc(d.xpos, d.xipos, f_n, "toe")
+
+
+def test_x_from_the_push_lean_is_the_gap_to_the_lean_that_cancels_the_push(base_model, traced):
+    """mean_abs_pitch_from_push_lean_rad is the mean over the walked steps of |pitch − θ_c|, θ_c
+    the lean at which gravity's moment about the hip cancels the push's (m g z_c sin θ_c +
+    F z_c cos θ_c = 0 with m the loaded torso body's mass); unpushed it is plain |pitch|."""
+    g = genome.handset()
+    load = float(sim.load_kg(g, 50.0))
+    res, tr = traced(base_model, sim.scenario(g, jax.random.PRNGKey(4), 0.25, load_kg=load))
+    params = body.from_genes(jnp.asarray(g[: body.NUM_GENES])).replace(torso_load_kg=load)
+    torso_kg = float(body.apply(base_model, params).body_mass[body.TORSO])
+    mw = float(params.waist_mass_kg)
+    assert torso_kg == pytest.approx(mw * (1 + body.TORSO_MASS_RATIO) + load, rel=1e-5)
+    walked = np.concatenate([[True], np.asarray(tr.alive)[:-1]])
+    push, pitch = np.asarray(tr.push_force_n)[walked], np.asarray(tr.qpos)[walked, 2]
+    lean = np.asarray(sim.push_lean_rad(jnp.asarray(push), torso_kg))
+    assert push.max() > 20.0 and lean.min() < -0.01  # pushed forward: it would lean back
+    zc = 0.3  # any height of the torso's COM above the hip: both moments scale with it
+    moment = torso_kg * sim.GRAVITY_M_S2 * zc * np.sin(lean) + push * zc * np.cos(lean)
+    np.testing.assert_allclose(moment, 0.0, atol=1e-3)
+    want = np.abs(pitch - lean).mean()
+    assert float(res.mean_abs_pitch_from_push_lean_rad) == pytest.approx(want, rel=1e-4)
+    assert float(res.mean_abs_pitch_from_push_lean_rad) != pytest.approx(
+        float(res.mean_abs_pitch_rad), rel=1e-3
+    )
+    np.testing.assert_array_equal(sim.push_lean_rad(jnp.float32(40.0), 30.0, "hip"), 0.0)
+    with pytest.raises(ValueError, match="push_point"):
+        sim.push_lean_rad(jnp.float32(40.0), 30.0, "toe")

@@ -174,6 +174,8 @@ def tango():
         (["--max-flight-s", "0.05"], "--max-flight-s"),  # sphere has no walks
         (["--push-point", "hip"], "--push-point"),
         (["--problem", "biped", "--push-point", "toe"], "--push-point"),
+        (["--pitch-reference", "push"], "--pitch-reference"),  # sphere has no torso
+        (["--problem", "biped", "--pitch-reference", "tilt"], "--pitch-reference"),
         (["--direction-score", "mean"], "--direction-score"),
         (["--direction-score", "best"], "--direction-score"),
         (["--fitness-units", "unloaded"], "--fitness-units"),  # sphere has no body
@@ -238,6 +240,7 @@ def test_choice_flags_offer_what_the_fitness_module_accepts(tango):
     assert tuple(acts["fitness_units"].choices) == fitness.FITNESS_UNITS
     assert tuple(acts["direction_score"].choices) == fitness.DIRECTION_SCORES
     assert tuple(acts["torque_measure"].choices) == fitness.TORQUE_MEASURES
+    assert tuple(acts["pitch_reference"].choices) == fitness.PITCH_REFERENCES
 
 
 def test_changed_config_on_resume_is_refused_and_leaves_the_run_alone(tango, runs, capsys):
