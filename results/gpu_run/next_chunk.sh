@@ -39,6 +39,12 @@
 #     58 % of the torque a 200 % load adds, results/probes/push_moment.json; at the hip it has none;
 #     but session 34 found one genome carries at nearly the same ratio pushed either way, A57's
 #     1.319 at the hip against 1.346 at the COM at 63 %, so run G13 and G14 first)
+#     session 35: G13 0 -> 350 on an H100, 3.5 s/gen, checkpoint 350 in results/gpu_run/g13; its
+#     champion (generation 154) carries 200 % at 1.68x but falls backward from -0.2 m/s
+#   L=540 RUN=g16 bash results/gpu_run/next_chunk.sh    # G16: G13 from G13's champion with two
+#     unloaded fast trials at 0.2 and 0.3 m/s (session 35: every pushed trial of G11-G13 carries
+#     a drawn load, under which nearly every genome falls backward, so none of them asks for the
+#     unloaded backward walk velocity.py tests; results/probes/g13_select_by_trial.txt)
 # CHECK=1 (no GPU, no wheels) only asks tango.py --check whether the run folder takes the flags;
 # RUN_DIR overrides the folder (default runs/$RUN; tests/test_tango_cli.py checks each run).
 # First here: cp -r results/gpu_run/$RUN runs/$RUN if runs/$RUN is missing. Back here:
@@ -46,7 +52,7 @@
 #   (and the newest checkpoint only into results/gpu_run/$RUN/checkpoints).
 A="--islands 2 --pop 50 --standing-trials 3 --max-speed-m-s 0.35 --push-off-deadzone 0.1 --knee-pressure stance --knee-extend-rad-s 1 --max-flight-s 0.05 --chunk 10 --checkpoint-every 10 --no-progress"
 H="--generations 1000 --mutation 0.08 --mutation-prob 0.1 --mutation-decay 100 --select-trials 20 --select-top 4 --init results/probes/climb4.npz --ankle-torque-nm 150"
-case ${RUN:?set RUN=g1, g4, g6, g7, g8, g9, g10, g11, g12, g13, g14 or g15} in
+case ${RUN:?set RUN=g1, g4, g6, g7, g8, g9, g10, g11, g12, g13, g14, g15 or g16} in
   g1) A="--islands 2 --pop 50 --chunk 10 --checkpoint-every 10 --no-progress --standing-trials 2 --knee-pressure stance --knee-extend-rad-s 1 --max-flight-s 0.05"
       X="--generations ${G1:-1000} --seed 2 --init results/champion.npz --mutation 0.05 --mutation-decay 300" ;;
   g4) X="--generations ${G4:-1000} --seed 3 --init results/champion.npz --mutation 0.16 --mutation-prob 0.1 --mutation-decay 150 --max-load-pct 80" ;;
@@ -60,7 +66,8 @@ case ${RUN:?set RUN=g1, g4, g6, g7, g8, g9, g10, g11, g12, g13, g14 or g15} in
   g13) X="$H --seed 13 --max-load-pct 200 --fitness-units unloaded --heavy-trials 2 --heavy-seconds 15 --heavy-direction-score forward --heavy-speed-m-s 0.25 --init results/champion.npz --body-min waist_mass_kg=10" ;;
   g14) X="$H --seed 14 --max-load-pct 200 --fitness-units unloaded --heavy-trials 2 --heavy-seconds 15 --heavy-direction-score forward --heavy-speed-m-s 0.25 --init results/champion.npz --heavy-weight 3" ;;
   g15) X="$H --seed 15 --max-load-pct 200 --fitness-units unloaded --heavy-trials 2 --heavy-seconds 15 --heavy-direction-score forward --heavy-speed-m-s 0.25 --init results/champion.npz --push-point hip" ;;
-  *) echo "next_chunk.sh: RUN must be g1, g4, g6, g7, g8, g9, g10, g11, g12, g13, g14 or g15, got '$RUN'" >&2; exit 2 ;;
+  g16) X="$H --seed 16 --max-load-pct 200 --fitness-units unloaded --heavy-trials 2 --heavy-seconds 15 --heavy-direction-score forward --heavy-speed-m-s 0.25 --init results/probes/g13_gen154.npz --body-min waist_mass_kg=10 --fast-trials 2 --fast-min-speed-m-s 0.2 --fast-speed-m-s 0.3" ;;
+  *) echo "next_chunk.sh: RUN must be g1, g4, g6, g7, g8, g9, g10, g11, g12, g13, g14, g15 or g16, got '$RUN'" >&2; exit 2 ;;
 esac
 D=${RUN_DIR:-runs/$RUN}
 R=$([ -d "$D/checkpoints" ] && echo --resume)  # a run's first chunk starts it
