@@ -53,6 +53,8 @@
 #   (and the newest checkpoint only into results/gpu_run/$RUN/checkpoints).
 A="--islands 2 --pop 50 --standing-trials 3 --max-speed-m-s 0.35 --push-off-deadzone 0.1 --knee-pressure stance --knee-extend-rad-s 1 --max-flight-s 0.05 --chunk 10 --checkpoint-every 10 --no-progress"
 H="--generations 1000 --mutation 0.08 --mutation-prob 0.1 --mutation-decay 100 --select-trials 20 --select-top 4 --init results/probes/climb4.npz --ankle-torque-nm 150"
+# G12-G16: two 15 s heavy trials at 200 %, pushed to 0.25 m/s and scored forward, unloaded units
+H15="$H --max-load-pct 200 --fitness-units unloaded --heavy-trials 2 --heavy-seconds 15 --heavy-direction-score forward --heavy-speed-m-s 0.25"
 case ${RUN:?set RUN=g1, g4, g6, g7, g8, g9, g10, g11, g12, g13, g14, g15 or g16} in
   g1) A="--islands 2 --pop 50 --chunk 10 --checkpoint-every 10 --no-progress --standing-trials 2 --knee-pressure stance --knee-extend-rad-s 1 --max-flight-s 0.05"
       X="--generations ${G1:-1000} --seed 2 --init results/champion.npz --mutation 0.05 --mutation-decay 300" ;;
@@ -63,11 +65,11 @@ case ${RUN:?set RUN=g1, g4, g6, g7, g8, g9, g10, g11, g12, g13, g14, g15 or g16}
   g9) X="$H --seed 9 --max-load-pct 200 --fitness-units unloaded --heavy-trials 2" ;;
   g10) X="$H --seed 10 --max-load-pct 200 --fitness-units unloaded --heavy-trials 2 --heavy-seconds 30 --heavy-direction-score forward --heavy-speed-m-s 0.25" ;;
   g11) X="$H --seed 11 --max-load-pct 200 --fitness-units unloaded --heavy-trials 2 --heavy-direction-score forward --heavy-speed-m-s 0.25 --init results/champion.npz" ;;
-  g12) X="$H --seed 12 --max-load-pct 200 --fitness-units unloaded --heavy-trials 2 --heavy-seconds 15 --heavy-direction-score forward --heavy-speed-m-s 0.25 --init results/champion.npz" ;;
-  g13) X="$H --seed 13 --max-load-pct 200 --fitness-units unloaded --heavy-trials 2 --heavy-seconds 15 --heavy-direction-score forward --heavy-speed-m-s 0.25 --init results/champion.npz --body-min waist_mass_kg=10" ;;
-  g14) X="$H --seed 14 --max-load-pct 200 --fitness-units unloaded --heavy-trials 2 --heavy-seconds 15 --heavy-direction-score forward --heavy-speed-m-s 0.25 --init results/champion.npz --heavy-weight 3" ;;
-  g15) X="$H --seed 15 --max-load-pct 200 --fitness-units unloaded --heavy-trials 2 --heavy-seconds 15 --heavy-direction-score forward --heavy-speed-m-s 0.25 --init results/champion.npz --push-point hip" ;;
-  g16) X="$H --seed 16 --max-load-pct 200 --fitness-units unloaded --heavy-trials 2 --heavy-seconds 15 --heavy-direction-score forward --heavy-speed-m-s 0.25 --init results/probes/g13_gen154.npz --body-min waist_mass_kg=10 --fast-trials 2 --fast-min-speed-m-s 0.2 --fast-speed-m-s 0.3" ;;
+  g12) X="$H15 --seed 12 --init results/champion.npz" ;;
+  g13) X="$H15 --seed 13 --init results/champion.npz --body-min waist_mass_kg=10" ;;
+  g14) X="$H15 --seed 14 --init results/champion.npz --heavy-weight 3" ;;
+  g15) X="$H15 --seed 15 --init results/champion.npz --push-point hip" ;;
+  g16) X="$H15 --seed 16 --init results/probes/g13_gen154.npz --body-min waist_mass_kg=10 --fast-trials 2 --fast-min-speed-m-s 0.2 --fast-speed-m-s 0.3" ;;
   *) echo "next_chunk.sh: RUN must be g1, g4, g6, g7, g8, g9, g10, g11, g12, g13, g14, g15 or g16, got '$RUN'" >&2; exit 2 ;;
 esac
 D=${RUN_DIR:-runs/$RUN}

@@ -14,7 +14,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "experiments"))
 
 import load as L  # noqa: E402
 
-from tangojax import body, checkpoint, evolve, ga, genome, sim  # noqa: E402
+from tangojax import body, checkpoint, evolve, fitness, ga, genome, sim  # noqa: E402
 
 
 def latest_population(run: Path):
@@ -24,6 +24,21 @@ def latest_population(run: Path):
     _, meta = genome.load(str(run / evolve.CHAMPION_FILE))
     pop = np.asarray(state.genomes).reshape(-1, sim.NUM_GENES)
     return int(state.generation), pop, ga_cfg, meta
+
+
+def selection_walks(run, genes):
+    """`genes` (n, genes) walk `run`'s fixed selection trials (`fitness.select_config` of its
+    evaluation and `--select-trials`, with the one key `fitness.make_select_fn` draws), in one
+    batched call: (their EvalConfig, that key, scores (n,), host sim.Result (n, trials, 2),
+    wall s)."""
+    config = json.loads((Path(run) / "config.json").read_text())
+    cfg = fitness.select_config(
+        fitness.EvalConfig(**config["eval"]), config["run"]["select.trials"]
+    )
+    key = fitness.select_key(config["run"]["select.seed"])
+    t0 = time.time()
+    score, res = jax.device_get(fitness.make_evaluate(cfg)(key, jnp.asarray(genes, jnp.float32)))
+    return cfg, key, score, res, time.time() - t0
 
 
 def walks(seconds: float, meta: dict, genes, keys, speeds_m_s, loads_kg, **overrides):

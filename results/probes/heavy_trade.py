@@ -14,12 +14,11 @@ in the heaviest.
 import argparse
 import json
 import sys
-import time
 from pathlib import Path
 
-import jax
 import jax.numpy as jnp
 import numpy as np
+from _run import selection_walks
 
 from tangojax import checkpoint, evolve, fitness, ga, genome, sim
 
@@ -34,11 +33,7 @@ pop = np.asarray(state.genomes).reshape(-1, sim.NUM_GENES)
 start = genome.load(config["run"]["init"])[0]
 champ = genome.load(str(run / evolve.CHAMPION_FILE))[0]
 genes = jnp.asarray(np.concatenate([start[None], champ[None], pop]), jnp.float32)
-cfg = fitness.select_config(fitness.EvalConfig(**config["eval"]), config["run"]["select.trials"])
-key = fitness.select_key(config["run"]["select.seed"])  # make_select_fn's key
-t0 = time.time()
-score, res = jax.device_get(fitness.make_evaluate(cfg)(key, genes))
-wall = time.time() - t0
+cfg, key, score, res, wall = selection_walks(run, genes)  # make_select_fn's trials and key
 per_trial = np.asarray(fitness.fitness_from_result(res, cfg.fitness_units)).min(axis=-1)
 if cfg.heavy_trials:
     heavy = np.asarray(fitness.heavy_trials_mask(cfg))

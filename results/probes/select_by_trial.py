@@ -5,20 +5,17 @@ and fitness of each direction), for the genomes given.
         results/champion.npz | grep -v warp > results/probes/g13_select_by_trial.txt  # ~1 min, CPU
 """
 
-import json
 import sys
 
 import jax.numpy as jnp
 import numpy as np
+from _run import selection_walks
 
 from tangojax import fitness, genome, trials
 
 RUN, NAMES = sys.argv[1], sys.argv[2:]
-config = json.load(open(f"{RUN}/config.json"))
-cfg = fitness.select_config(fitness.EvalConfig(**config["eval"]), config["run"]["select.trials"])
-key = fitness.select_key(config["run"]["select.seed"])
 genes = jnp.stack([jnp.asarray(genome.load(n)[0], jnp.float32) for n in NAMES])
-score, res = fitness.make_evaluate(cfg)(key, genes)
+cfg, key, score, res, _ = selection_walks(RUN, genes)
 sc = trials.scenarios(key, genes, cfg)
 shape = (len(NAMES), cfg.trials, 2)
 v = np.asarray(sc.target_velocity_m_s).reshape(shape)

@@ -10,12 +10,12 @@ and the trial's fitness (the worse direction). Another run's selection trials (s
     python results/probes/select_scores.py runs/cpu37 results/champion.npz runs/cpu37/champion.npz
 """
 
-import json
 import sys
 
 import jax
 import jax.numpy as jnp
 import numpy as np
+from _run import selection_walks
 
 from tangojax import fitness, genome, sim
 
@@ -24,11 +24,8 @@ RUN = "results/gpu_run/g5"
 if len(sys.argv) > 2:
     RUN, NAMES = sys.argv[1], sys.argv[2:]
 
-config = json.load(open(f"{RUN}/config.json"))
-cfg = fitness.select_config(fitness.EvalConfig(**config["eval"]), config["run"]["select.trials"])
-key = fitness.select_key(config["run"]["select.seed"])  # make_select_fn's key
 genes = jnp.stack([jnp.asarray(genome.load(n)[0], jnp.float32) for n in NAMES])
-score, res = fitness.make_evaluate(cfg)(key, genes)
+cfg, key, score, res, _ = selection_walks(RUN, genes)  # make_select_fn's trials and key
 shape = (len(NAMES), cfg.trials, 2)
 load_kg = np.asarray(fitness.trial_scenarios(key, genes, cfg).load_kg).reshape(shape)
 per_trial = np.asarray(fitness.fitness_from_result(res, cfg.fitness_units)).min(axis=-1)
