@@ -45,7 +45,9 @@
 #     unloaded fast trials at 0.2 and 0.3 m/s (session 35: every pushed trial of G11-G13 carries
 #     a drawn load, under which nearly every genome falls backward, so none of them asks for the
 #     unloaded backward walk velocity.py tests; results/probes/g13_select_by_trial.txt; A59 ran
-#     it on the CPU at 2 x 20: -0.2 m/s came back, -0.25 and -0.3 did not, ratio 1.786-1.810)
+#     it on the CPU at 2 x 20: -0.2 m/s came back, -0.25 and -0.3 did not, ratio 1.786-1.810;
+#     session 36: 0 -> 290 on an H100, 3.5 s/gen, checkpoint 290 in results/gpu_run/g16; its
+#     champion (generation 176) walks -0.2 m/s but falls forward at +0.25/+0.3 m/s in 7 of 10)
 # CHECK=1 (no GPU, no wheels) only asks tango.py --check whether the run folder takes the flags;
 # RUN_DIR overrides the folder (default runs/$RUN; tests/test_tango_cli.py checks each run).
 # First here: cp -r results/gpu_run/$RUN runs/$RUN if runs/$RUN is missing. Back here:
