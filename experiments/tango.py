@@ -83,6 +83,7 @@ EVAL_FLAGS = {
     "fast_speed_m_s": "--fast-speed-m-s",
     "fast_min_speed_m_s": "--fast-min-speed-m-s",
     "fast_weight": "--fast-weight",
+    "fast_direction_score": "--fast-direction-score",
     "fitness_units": "--fitness-units",
     "torque_measure": "--torque-measure",
     "pitch_reference": "--pitch-reference",
@@ -107,6 +108,7 @@ LATER_EVAL_DEFAULTS = {
     "eval.fast_speed_m_s": 0.0,
     "eval.fast_min_speed_m_s": 0.0,
     "eval.fast_weight": 1.0,
+    "eval.fast_direction_score": "",
     "eval.push_off_deadzone": 0.0,
     "eval.ankle_torque_nm": 100.0,
     "eval.hip_torque_nm": 100.0,
@@ -369,6 +371,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="biped: with --fast-trials, how much each of them weighs in the mean of equation "
         "(2) over trials, so that a fall at the fastest pushes costs more than the torque it "
         "saves (default 1: as any trial)",
+    )
+    a(
+        "--fast-direction-score",
+        choices=("worse", "mean", "forward", "backward"),
+        default=None,
+        help="biped: with --fast-trials, how their forward and backward walks combine, as "
+        "--direction-score does for all (default: --direction-score); 'mean' charges a forward "
+        "fall in full even where the backward walk falls too (session 36)",
     )
     a(
         "--fitness-units",

@@ -96,6 +96,11 @@ class EvalConfig:
     # how much each fast trial weighs in the mean over trials (1: as any other): a fall there
     # costs its share of t, and the cheap 200 % carriers fell there (sessions 25–26)
     fast_weight: float = 1.0
+    # how the fast trials' two walks combine ("": as direction_score). Under the worse of two a
+    # forward fall costs only its gap to a backward fall, and G16's champion fell forward at
+    # +0.25 m/s in half of all keys (results/EVOLUTION.md, session 36); "mean" charges each
+    # direction's fall in full (with fast_weight 2, as much as "worse" charges the backward one)
+    fast_direction_score: str = ""
 
     def wiring(self) -> controller.Wiring:
         # by name, from Wiring's own fields: a new wiring switch cannot be dropped here
@@ -149,8 +154,9 @@ class EvalConfig:
                              f"{top}], got {self.fast_min_speed_m_s}")  # fmt: skip
         if self.heavy_trials and not self.max_load_pct > 0:
             raise ValueError("heavy_trials needs max_load_pct > 0 (the load they carry)")
-        if self.heavy_direction_score:
-            check_direction_score(self.heavy_direction_score, "heavy_direction_score")
+        for name in ("heavy_direction_score", "fast_direction_score"):
+            if getattr(self, name):
+                check_direction_score(getattr(self, name), name)
         for name in ("heavy_weight", "fast_weight"):
             if not 0 < getattr(self, name) < float("inf"):
                 raise ValueError(f"{name} must be a finite value > 0, got {getattr(self, name)}")
@@ -158,6 +164,7 @@ class EvalConfig:
             ("fast_speed_m_s", "fast_trials", "sets"),
             ("fast_min_speed_m_s", "fast_trials", "sets"),
             ("fast_weight", "fast_trials", "weighs"),
+            ("fast_direction_score", "fast_trials", "sets"),
             ("heavy_seconds", "heavy_trials", "lengthens"),
             ("heavy_direction_score", "heavy_trials", "sets"),
             ("heavy_speed_m_s", "heavy_trials", "sets"),
@@ -279,6 +286,9 @@ def _reduce(res: sim.Result, n: int, cfg: EvalConfig):
     if cfg.heavy_direction_score not in ("", cfg.direction_score):  # static
         heavy_score = combine_directions(per_dir, cfg.heavy_direction_score)
         per_trial = jnp.where(heavy_trials_mask(cfg), heavy_score, per_trial)
+    if cfg.fast_direction_score not in ("", cfg.direction_score):  # static
+        fast_score = combine_directions(per_dir, cfg.fast_direction_score)
+        per_trial = jnp.where(fast_trials_mask(cfg), fast_score, per_trial)
     if cfg.heavy_weight != 1 or cfg.fast_weight != 1:  # static
         w = jnp.where(heavy_trials_mask(cfg), cfg.heavy_weight, 1.0)  # (trials,)
         w = jnp.where(fast_trials_mask(cfg), cfg.fast_weight, w)  # the groups are disjoint

@@ -224,6 +224,27 @@ def test_heavy_trials_can_be_scored_forward_at_their_own_speed():
         fitness.make_evaluate(fitness.EvalConfig(heavy_speed_m_s=0.25))
 
 
+def test_fast_trials_can_be_scored_by_the_mean_of_their_two_walks():
+    cfg = fitness.EvalConfig(trials=3, standing_trials=1, fast_trials=1, fast_speed_m_s=0.3,
+                             fast_direction_score="mean")  # fmt: skip
+    # one genome: standing 10/10 s, the fast trial 10 s forward but 2 s backward, the drawn
+    # trial 6 s forward, 10 s backward; only the fast trial is scored by the mean
+    walked = np.array([10.0, 10.0, 10.0, 2.0, 6.0, 10.0], np.float32)  # (trial, direction)
+    flat = jax.tree.map(lambda a: jnp.broadcast_to(a, (6,) + a.shape), result())
+    flat = flat.replace(seconds_walked=jnp.asarray(walked))
+    f = lambda t: float(fitness.fitness_from_result(result(seconds_walked=t)))  # noqa: E731
+    fit, _ = fitness._reduce(flat, 1, cfg)
+    assert float(fit[0]) == pytest.approx((f(10.0) + (f(10.0) + f(2.0)) / 2 + f(6.0)) / 3,
+                                          rel=1e-6)  # fmt: skip
+    worse, _ = fitness._reduce(flat, 1, dataclasses.replace(cfg, fast_direction_score=""))
+    assert float(worse[0]) == pytest.approx((f(10.0) + f(2.0) + f(6.0)) / 3, rel=1e-6)
+    assert fitness.select_config(cfg, 2).fast_direction_score == "mean"
+    with pytest.raises(ValueError, match="fast_direction_score must be one of"):
+        fitness.make_evaluate(dataclasses.replace(cfg, fast_direction_score="up"))
+    with pytest.raises(ValueError, match="fast_direction_score needs fast_trials"):
+        fitness.make_evaluate(fitness.EvalConfig(fast_direction_score="mean"))
+
+
 def test_heavy_weight_weighs_only_the_heavy_trials_in_the_mean():
     cfg = fitness.EvalConfig(trials=4, standing_trials=1, max_load_pct=200.0, heavy_trials=2,
                              heavy_weight=3.0)  # fmt: skip

@@ -431,6 +431,11 @@ def test_biped_bad_init_file_or_speed_range_is_refused(tango, tmp_path, capsys):
     assert tango.main(["--problem", "biped", "--fast-weight", "3", "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--fast-weight" in err[0] and "fast_trials" in err[0], err
+    assert (
+        tango.main(["--problem", "biped", "--fast-direction-score", "mean", "--out", str(out)]) == 2
+    )
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--fast-direction-score" in err[0] and "fast_trials" in err[0], err
     fast = ["--trials", "3", "--standing-trials", "2", "--fast-trials", "2"]
     assert tango.main(["--problem", "biped", *fast, "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
