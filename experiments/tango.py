@@ -278,6 +278,16 @@ def build_parser() -> argparse.ArgumentParser:
         help="biped: how a trial's forward and backward walks combine: the worse (paper, "
         "default), their mean, or one direction only (a curriculum stage)",
     )
+
+    def group_direction_score(group: str, why: str) -> None:  # --heavy- and --fast-direction-score
+        a(
+            f"--{group}-direction-score",
+            choices=("worse", "mean", "forward", "backward"),
+            default=None,
+            help=f"biped: with --{group}-trials, how their forward and backward walks combine, as "
+            f"--direction-score does for all (default: --direction-score); {why}",
+        )
+
     a(
         "--min-speed-m-s",
         type=_float_in(0.0, math.inf),
@@ -319,14 +329,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="biped: with --heavy-trials, how long each of them lasts in s, so that a fall under "
         "the heavy load costs more of t (default 0: --episode-seconds)",
     )
-    a(
-        "--heavy-direction-score",
-        choices=("worse", "mean", "forward", "backward"),
-        default=None,
-        help="biped: with --heavy-trials, how their forward and backward walks combine, as "
-        "--direction-score does for all (default: --direction-score); 'forward' scores the "
-        "loaded walk that Fig. 6 tests",
-    )
+    group_direction_score("heavy", "'forward' scores the loaded walk that Fig. 6 tests")
     a(
         "--heavy-speed-m-s",
         type=_float_in(0.0, math.inf),
@@ -372,13 +375,9 @@ def build_parser() -> argparse.ArgumentParser:
         "(2) over trials, so that a fall at the fastest pushes costs more than the torque it "
         "saves (default 1: as any trial)",
     )
-    a(
-        "--fast-direction-score",
-        choices=("worse", "mean", "forward", "backward"),
-        default=None,
-        help="biped: with --fast-trials, how their forward and backward walks combine, as "
-        "--direction-score does for all (default: --direction-score); 'mean' charges a forward "
-        "fall in full even where the backward walk falls too (session 36)",
+    group_direction_score(
+        "fast",
+        "'mean' charges a forward fall in full even where the backward walk falls too (session 36)",
     )
     a(
         "--fitness-units",
