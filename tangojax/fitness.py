@@ -277,18 +277,23 @@ def by_duration(walks, devices: int = 1):
     return sorted_walks
 
 
+def trial_scores(res: sim.Result, cfg: EvalConfig) -> jax.Array:
+    """(…, trials, 2) walks -> (…, trials): equation (2) of each trial, its two walks combined
+    as `cfg` combines them (direction_score; the heavy and fast trials' own rules if set)."""
+    per_dir = fitness_from_result(res, cfg.fitness_units, cfg.torque_measure, cfg.pitch_reference)
+    per_trial = combine_directions(per_dir, cfg.direction_score)
+    for how, mask in ((cfg.heavy_direction_score, heavy_trials_mask),
+                      (cfg.fast_direction_score, fast_trials_mask)):  # fmt: skip
+        if how not in ("", cfg.direction_score):  # static
+            per_trial = jnp.where(mask(cfg), combine_directions(per_dir, how), per_trial)
+    return per_trial
+
+
 def _reduce(res: sim.Result, n: int, cfg: EvalConfig):
     """Flat walks of n genomes -> (fitness (n,), Result (n, trials, 2))."""
     axes = (n, cfg.trials, 2)  # (individual, trial, direction, …)
     res = jax.tree.map(lambda a: a.reshape(axes + a.shape[1:]), res)
-    per_dir = fitness_from_result(res, cfg.fitness_units, cfg.torque_measure, cfg.pitch_reference)
-    per_trial = combine_directions(per_dir, cfg.direction_score)
-    if cfg.heavy_direction_score not in ("", cfg.direction_score):  # static
-        heavy_score = combine_directions(per_dir, cfg.heavy_direction_score)
-        per_trial = jnp.where(heavy_trials_mask(cfg), heavy_score, per_trial)
-    if cfg.fast_direction_score not in ("", cfg.direction_score):  # static
-        fast_score = combine_directions(per_dir, cfg.fast_direction_score)
-        per_trial = jnp.where(fast_trials_mask(cfg), fast_score, per_trial)
+    per_trial = trial_scores(res, cfg)
     if cfg.heavy_weight != 1 or cfg.fast_weight != 1:  # static
         w = jnp.where(heavy_trials_mask(cfg), cfg.heavy_weight, 1.0)  # (trials,)
         w = jnp.where(fast_trials_mask(cfg), cfg.fast_weight, w)  # the groups are disjoint

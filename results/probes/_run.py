@@ -26,16 +26,22 @@ def latest_population(run: Path):
     return int(state.generation), pop, ga_cfg, meta
 
 
+def selection_setup(run):
+    """(EvalConfig, key) of `run`'s fixed selection trials: `fitness.select_config` of its
+    evaluation and `--select-trials`, and the one key `fitness.make_select_fn` draws."""
+    config = json.loads((Path(run) / "config.json").read_text())
+    cfg = fitness.select_config(
+        fitness.EvalConfig(**config["eval"]), config["run"]["select.trials"]
+    )
+    return cfg, fitness.select_key(config["run"]["select.seed"])
+
+
 def selection_walks(run, genes):
     """`genes` (n, genes) walk `run`'s fixed selection trials (`fitness.select_config` of its
     evaluation and `--select-trials`, with the one key `fitness.make_select_fn` draws), in one
     batched call: (their EvalConfig, that key, scores (n,), host sim.Result (n, trials, 2),
     wall s)."""
-    config = json.loads((Path(run) / "config.json").read_text())
-    cfg = fitness.select_config(
-        fitness.EvalConfig(**config["eval"]), config["run"]["select.trials"]
-    )
-    key = fitness.select_key(config["run"]["select.seed"])
+    cfg, key = selection_setup(run)
     t0 = time.time()
     score, res = jax.device_get(fitness.make_evaluate(cfg)(key, jnp.asarray(genes, jnp.float32)))
     return cfg, key, score, res, time.time() - t0

@@ -34,7 +34,7 @@ start = genome.load(config["run"]["init"])[0]
 champ = genome.load(str(run / evolve.CHAMPION_FILE))[0]
 genes = jnp.asarray(np.concatenate([start[None], champ[None], pop]), jnp.float32)
 cfg, key, score, res, wall = selection_walks(run, genes)  # make_select_fn's trials and key
-per_trial = np.asarray(fitness.fitness_from_result(res, cfg.fitness_units)).min(axis=-1)
+per_trial = np.asarray(fitness.trial_scores(res, cfg))  # as the evaluation scores them
 if cfg.heavy_trials:
     heavy = np.asarray(fitness.heavy_trials_mask(cfg))
 else:  # no fixed heaviest trials: the trials with the top quarter of the drawn loads

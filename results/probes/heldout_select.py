@@ -18,6 +18,7 @@ from pathlib import Path
 import jax
 import jax.numpy as jnp
 import numpy as np
+from _run import selection_setup
 
 from tangojax import fitness, genome
 
@@ -27,9 +28,7 @@ p.add_argument("genomes", nargs="+")
 p.add_argument("--keys", type=int, default=6, help="new draws of the trial layout")
 p.add_argument("--out", required=True)
 a = p.parse_args()
-config = json.loads((Path(a.run) / "config.json").read_text())
-cfg = fitness.select_config(fitness.EvalConfig(**config["eval"]), config["run"]["select.trials"])
-fixed = fitness.select_key(config["run"]["select.seed"])
+cfg, fixed = selection_setup(a.run)  # the run's selection trials and its one key
 genes = jnp.stack([jnp.asarray(genome.load(n)[0], jnp.float32) for n in a.genomes])
 evaluate = fitness.make_evaluate(cfg)  # one compile, every draw
 

@@ -28,7 +28,7 @@ genes = jnp.stack([jnp.asarray(genome.load(n)[0], jnp.float32) for n in NAMES])
 cfg, key, score, res, _ = selection_walks(RUN, genes)  # make_select_fn's trials and key
 shape = (len(NAMES), cfg.trials, 2)
 load_kg = np.asarray(fitness.trial_scenarios(key, genes, cfg).load_kg).reshape(shape)
-per_trial = np.asarray(fitness.fitness_from_result(res, cfg.fitness_units)).min(axis=-1)
+per_trial = np.asarray(fitness.trial_scores(res, cfg))  # as the evaluation scores them
 walked_s = np.asarray(res.seconds_walked)
 mass_kg = np.asarray(jax.vmap(sim.body_mass_kg)(genes))
 for i, name in enumerate(NAMES):
