@@ -273,7 +273,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     a(
         "--direction-score",
-        choices=("worse", "mean", "forward", "backward"),
+        choices=limits.DIRECTION_SCORES,
         default=None,
         help="biped: how a trial's forward and backward walks combine: the worse (paper, "
         "default), their mean, or one direction only (a curriculum stage)",
@@ -282,7 +282,7 @@ def build_parser() -> argparse.ArgumentParser:
     def group_direction_score(group: str, why: str) -> None:  # --heavy- and --fast-direction-score
         a(
             f"--{group}-direction-score",
-            choices=("worse", "mean", "forward", "backward"),
+            choices=limits.DIRECTION_SCORES,
             default=None,
             help=f"biped: with --{group}-trials, how their forward and backward walks combine, as "
             f"--direction-score does for all (default: --direction-score); {why}",

@@ -20,7 +20,7 @@ from tangojax.trials import fast_trials_mask, heavy_trials_mask
 from tangojax.trials import scenarios as trial_scenarios
 
 NUM_GENES = sim.NUM_GENES
-DIRECTION_SCORES = ("worse", "mean", "forward", "backward")
+DIRECTION_SCORES = limits.DIRECTION_SCORES
 FITNESS_UNITS = ("body", "unloaded", "si")
 TORQUE_MEASURES = ("applied", "cap")
 PITCH_REFERENCES = limits.PITCH_REFERENCES

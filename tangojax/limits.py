@@ -1,7 +1,8 @@
-"""Valid ranges of the controller's static wiring switches, the push points and x's pitch
-references, in one place for the dataclass validators (`controller.Wiring.validate`,
-`fitness.EvalConfig.validate`) and the command-line flags (`cli.add_walk_flags`,
-`experiments/tango.py`). Free of jax, so that a bad flag fails before anything heavy loads."""
+"""Valid ranges of the controller's static wiring switches, the push points, the direction
+scores and x's pitch references, in one place for the dataclass validators
+(`controller.Wiring.validate`, `fitness.EvalConfig.validate`) and the command-line flags
+(`cli.add_walk_flags`, `experiments/tango.py`). Free of jax, so that a bad flag fails before
+anything heavy loads."""
 
 from __future__ import annotations
 
@@ -23,6 +24,11 @@ def check_push_point(point: str) -> None:
     """ValueError unless `point` is one of PUSH_POINTS."""
     if point not in PUSH_POINTS:
         raise ValueError(f"push_point must be one of {PUSH_POINTS}, got {point!r}")
+
+
+# how a trial's forward and backward walks combine (fitness.EvalConfig.direction_score and the
+# heavy and fast trials' own rules): the worse of the two (the paper), their mean, or one only
+DIRECTION_SCORES = ("worse", "mean", "forward", "backward")
 
 
 # what x of equation (2) measures the torso's pitch from (fitness.EvalConfig.pitch_reference):

@@ -239,6 +239,8 @@ def test_choice_flags_offer_what_the_fitness_module_accepts(tango):
     acts = {a.dest: a for a in tango.build_parser()._actions}
     assert tuple(acts["fitness_units"].choices) == fitness.FITNESS_UNITS
     assert tuple(acts["direction_score"].choices) == fitness.DIRECTION_SCORES
+    for group in ("heavy", "fast"):  # their own rules take the same choices
+        assert tuple(acts[f"{group}_direction_score"].choices) == fitness.DIRECTION_SCORES
     assert tuple(acts["torque_measure"].choices) == fitness.TORQUE_MEASURES
     assert tuple(acts["pitch_reference"].choices) == fitness.PITCH_REFERENCES
 

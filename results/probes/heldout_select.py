@@ -30,7 +30,10 @@ p.add_argument("--out", required=True)
 a = p.parse_args()
 cfg, fixed = selection_setup(a.run)  # the run's selection trials and its one key
 genes = jnp.stack([jnp.asarray(genome.load(n)[0], jnp.float32) for n in a.genomes])
-evaluate = fitness.make_evaluate(cfg)  # one compile, every draw
+# one compile, one call per draw: jax.vmap of it over the keys would walk them all in one vmapped
+# batch outside sim.map_walks's CPU sub-batches, and on the 2-core CPU that hung (session 36, as
+# in EVOLUTION.md's "CPU hang at 2000 walks")
+evaluate = fitness.make_evaluate(cfg)
 
 
 def walk(key):
