@@ -8,6 +8,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import tarfile
 import time
 from pathlib import Path
 
@@ -122,6 +123,44 @@ def test_gpu_chunk_packs_the_run_and_the_next_chunk_resumes_from_the_pack(runs, 
     bad = subprocess.run(["bash", str(CHUNK), str(run), "soon", str(pack), "--"], env=env,
                          capture_output=True, text=True)  # fmt: skip
     assert bad.returncode == 2 and "LIMIT_S" in bad.stderr
+
+
+EVAL = ROOT / "experiments" / "gpu_eval.sh"
+
+
+def test_gpu_eval_packs_every_test_into_one_file_and_goes_on_past_a_failing_one(tmp_path):
+    """The device returns at most 8 files: the tests come back as one tarball. The stand-in
+    interpreter writes <test>.json where the real tests write theirs, and noise fails."""
+    fake = tmp_path / "fakepy"
+    fake.write_text(
+        "#!/usr/bin/env bash\n"
+        't=$(basename "$1" .py); shift; echo "$t $*"\n'
+        'while [ $# -gt 0 ]; do [ "$1" = --out ] && out=$2; shift; done\n'
+        'echo "{}" > "$out/$t.json"; [ "$t" != noise ]\n'
+    )
+    fake.chmod(0o755)
+    g, pack = tmp_path / "champ.npz", tmp_path / "out"
+    g.write_bytes(b"genes")
+    env = {**ENV, "PYTHON": str(fake)}
+    p = subprocess.run(["bash", str(EVAL), str(g), str(pack), "g9_eval"], env=env,
+                       capture_output=True, text=True, timeout=60)  # fmt: skip
+    assert p.returncode == 1, p.stdout + p.stderr  # noise's exit status
+    assert sorted(x.name for x in pack.iterdir()) == ["g9_eval.tgz"]  # folder gone, no .tmp
+    with tarfile.open(pack / "g9_eval.tgz") as tar:
+        names = {Path(n).name for n in tar.getnames()}
+        said = tar.extractfile("g9_eval/velocity.txt").read().decode()
+        wall = tar.extractfile("g9_eval/wall.txt").read().decode()
+    assert {"genome.npz", "load.json", "velocity.json", "noise.json", "noise.txt"} <= names
+    assert "--trials 10 --seconds 20" in said and f"--genome {g}" in said
+    assert "load:" in wall and "noise:" in wall and "exit 1" in wall
+    bad_env = {**env, "TESTS": "load gait"}
+    bad = subprocess.run(["bash", str(EVAL), str(g), str(pack), "g9_eval"], env=bad_env,
+                         capture_output=True, text=True)  # fmt: skip
+    assert bad.returncode == 2 and "TESTS" in bad.stderr
+    assert sorted(x.name for x in pack.iterdir()) == ["g9_eval.tgz"]  # nothing run or written
+    missing = subprocess.run(["bash", str(EVAL), str(tmp_path / "no.npz"), str(pack), "x"],
+                             env=env, capture_output=True, text=True)  # fmt: skip
+    assert missing.returncode == 2 and "GENOME" in missing.stderr
 
 
 def test_sigterm_finishes_the_chunk_saves_and_exits_zero(runs):
