@@ -31,16 +31,19 @@
 #     (--body-min, session 32: the champion's waist sits at the range's 8 kg bound, its torso is
 #     20 of 39.5 kg against the paper's 32 of 42, and the GA lightens the body when it can; A55 ran
 #     this on the CPU at 2 x 20 for 60 generations)
+#     session 35: G13 0 -> 350 on an H100, 3.5 s/gen, checkpoint 350 in results/gpu_run/g13; its
+#     champion (generation 154) carries 200 % at 1.68x but falls backward from -0.2 m/s
 #   L=540 RUN=g14 bash results/gpu_run/next_chunk.sh    # G14: G12 with --heavy-weight 3 (session 33:
 #     each 200 % trial weighs 3 in equation (2)'s mean, so the two heavy trials are 6 of 14; A44/A45
 #     ran this on the CPU at 2 x 20 in session 21, where it stopped the unloaded cut, not the ratio's)
+#     session 37: G14 0 -> 390 on an H100, 3.45 s/gen, checkpoint 390 in results/gpu_run/g14;
+#     its champion (generation 286) carries 21-200 % at 1.65x, falls at 0 and 11 %, and falls
+#     at +-0.25 and +-0.3 m/s in 10 of 10
 #   L=540 RUN=g15 bash results/gpu_run/next_chunk.sh    # G15: G12 with --push-point hip (session 34:
 #     at the torso's COM the push's moment about the hips and ankles grows with the load and is
 #     58 % of the torque a 200 % load adds, results/probes/push_moment.json; at the hip it has none;
 #     but session 34 found one genome carries at nearly the same ratio pushed either way, A57's
 #     1.319 at the hip against 1.346 at the COM at 63 %, so run G13 and G14 first)
-#     session 35: G13 0 -> 350 on an H100, 3.5 s/gen, checkpoint 350 in results/gpu_run/g13; its
-#     champion (generation 154) carries 200 % at 1.68x but falls backward from -0.2 m/s
 #   L=540 RUN=g16 bash results/gpu_run/next_chunk.sh    # G16: G13 from G13's champion with two
 #     unloaded fast trials at 0.2 and 0.3 m/s (session 35: every pushed trial of G11-G13 carries
 #     a drawn load, under which nearly every genome falls backward, so none of them asks for the
@@ -48,9 +51,6 @@
 #     it on the CPU at 2 x 20: -0.2 m/s came back, -0.25 and -0.3 did not, ratio 1.786-1.810;
 #     session 36: 0 -> 290 on an H100, 3.5 s/gen, checkpoint 290 in results/gpu_run/g16; its
 #     champion (generation 176) walks -0.2 m/s but falls forward at +0.25/+0.3 m/s in 7 of 10)
-#     session 37: G14 0 -> 390 on an H100, 3.45 s/gen, checkpoint 390 in results/gpu_run/g14;
-#     its champion (generation 286) carries 21-200 % at 1.65x, falls at 0 and 11 %, and falls
-#     at +-0.25 and +-0.3 m/s in 10 of 10
 #   L=540 RUN=g17 bash results/gpu_run/next_chunk.sh    # G17: the paper's start, from random genomes
 #     (--init random, mutation 0.5 decaying over 800 generations) with today's wiring, no loads,
 #     800 generations (session 37: every run G1-G16 descends from the hand-set genome's climbs,
@@ -97,6 +97,7 @@ nvidia-smi --query-gpu=name --format=csv,noheader
 if [ -n "${EVAL:-}" ]; then  # EVAL=1: the champion's three tests first, as one $OUT/${RUN}_eval.tgz
   experiments/gpu_eval.sh "$D/champion.npz" "$OUT" "${RUN}_eval"
 fi
-[ "${L:-520}" = 0 ] && exit 0  # L=0: no chunk (with EVAL=1, only the tests)
-experiments/gpu_chunk.sh "$D" "${L:-520}" "$OUT" -- $A $X $R --out "$D" --compile-cache runs/jc_$RUN > $OUT/$RUN.log 2>&1
+L=${L:-520}
+[ "$L" = 0 ] && exit 0  # L=0: no chunk (with EVAL=1, only the tests)
+experiments/gpu_chunk.sh "$D" "$L" "$OUT" -- $A $X $R --out "$D" --compile-cache runs/jc_$RUN > $OUT/$RUN.log 2>&1
 grep -v "^\s*$" $OUT/$RUN.log | tail -14
