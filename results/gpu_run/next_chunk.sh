@@ -56,6 +56,9 @@
 #     800 generations (session 37: every run G1-G16 descends from the hand-set genome's climbs,
 #     and every cut of the ratio around it cost a walk; A61 ran this on the CPU at 2 x 20);
 #     §5.3's 200 loaded generations would then start from its champion
+#     session 38: G17 0 -> 640 on an H100, 2.3 s/gen, checkpoint 640 in results/gpu_run/g17;
+#     selection 3.95 (generation 632): its champion stands unpushed and falls without a step
+#     at every push from -0.3 to +0.3 m/s, so the 200 loaded generations have nothing to carry
 # EVAL=1 first runs load.py, velocity.py (10 x 20 s) and noise.py on $D/champion.npz (about 180 s
 # on an H100) and packs them as $OUT/${RUN}_eval.tgz (experiments/gpu_eval.sh); L=0 then skips
 # the chunk. Session 37 chained the tests into a chunk's command without packing them, and lost
