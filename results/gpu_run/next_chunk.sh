@@ -59,6 +59,13 @@
 #     session 38: G17 0 -> 640 on an H100, 2.3 s/gen, checkpoint 640 in results/gpu_run/g17;
 #     selection 3.95 (generation 632): its champion stands unpushed and falls without a step
 #     at every push from -0.3 to +0.3 m/s, so the 200 loaded generations have nothing to carry
+#   L=540 RUN=g18 bash results/gpu_run/next_chunk.sh    # G18: the curriculum's first stage from
+#     random genomes, scoring the backward walk only, no unpushed trials, 300 generations
+#     (session 38: G17's stiff stander earns 2.99 of its 3.95 in its unpushed trials; A62 ran
+#     this on the CPU at 2 x 20 for 100 generations and its champion stays up 5-20 s at
+#     -0.1...-0.3 m/s, but by bracing against a 186-223 N push at 0.04-0.07 m/s, not by
+#     walking, and A63, the worse of two from it, fell back to leaning; if G18's champion
+#     too needs more than 100 N at -0.2 m/s in velocity.py, it is a brace, not a walk: stop it)
 # EVAL=1 first runs load.py, velocity.py (10 x 20 s) and noise.py on $D/champion.npz (about 180 s
 # on an H100) and packs them as $OUT/${RUN}_eval.tgz (experiments/gpu_eval.sh); L=0 then skips
 # the chunk. Session 37 chained the tests into a chunk's command without packing them, and lost
@@ -72,7 +79,7 @@ A="--islands 2 --pop 50 --standing-trials 3 --max-speed-m-s 0.35 --push-off-dead
 H="--generations 1000 --mutation 0.08 --mutation-prob 0.1 --mutation-decay 100 --select-trials 20 --select-top 4 --init results/probes/climb4.npz --ankle-torque-nm 150"
 # G12-G16: two 15 s heavy trials at 200 %, pushed to 0.25 m/s and scored forward, unloaded units
 H15="$H --max-load-pct 200 --fitness-units unloaded --heavy-trials 2 --heavy-seconds 15 --heavy-direction-score forward --heavy-speed-m-s 0.25"
-case ${RUN:?set RUN=g1, g4, g6, g7, g8, g9, g10, g11, g12, g13, g14, g15, g16 or g17} in
+case ${RUN:?set RUN=g1, g4, g6, g7, g8, g9, g10, g11, g12, g13, g14, g15, g16, g17 or g18} in
   g1) A="--islands 2 --pop 50 --chunk 10 --checkpoint-every 10 --no-progress --standing-trials 2 --knee-pressure stance --knee-extend-rad-s 1 --max-flight-s 0.05"
       X="--generations ${G1:-1000} --seed 2 --init results/champion.npz --mutation 0.05 --mutation-decay 300" ;;
   g4) X="--generations ${G4:-1000} --seed 3 --init results/champion.npz --mutation 0.16 --mutation-prob 0.1 --mutation-decay 150 --max-load-pct 80" ;;
@@ -88,7 +95,9 @@ case ${RUN:?set RUN=g1, g4, g6, g7, g8, g9, g10, g11, g12, g13, g14, g15, g16 or
   g15) X="$H15 --seed 15 --init results/champion.npz --push-point hip" ;;
   g16) X="$H15 --seed 16 --init results/probes/g13_gen154.npz --body-min waist_mass_kg=10 --fast-trials 2 --fast-min-speed-m-s 0.2 --fast-speed-m-s 0.3" ;;
   g17) X="--generations 800 --seed 17 --init random --select-trials 20 --select-top 4 --ankle-torque-nm 150" ;;
-  *) echo "next_chunk.sh: RUN must be g1, g4, g6, g7, g8, g9, g10, g11, g12, g13, g14, g15, g16 or g17, got '$RUN'" >&2; exit 2 ;;
+  g18) A=${A/--standing-trials 3/--standing-trials 0}
+       X="--generations 300 --seed 18 --init random --direction-score backward --select-trials 20 --select-top 4 --ankle-torque-nm 150" ;;
+  *) echo "next_chunk.sh: RUN must be g1, g4, g6, g7, g8, g9, g10, g11, g12, g13, g14, g15, g16, g17 or g18, got '$RUN'" >&2; exit 2 ;;
 esac
 D=${RUN_DIR:-runs/$RUN}
 R=$([ -d "$D/checkpoints" ] && echo --resume)  # a run's first chunk starts it
