@@ -370,6 +370,18 @@ def test_next_gpu_chunk_is_taken_by_the_committed_checkpoint(run, tmp_path):
     assert not (tmp_path / run).exists()
 
 
+def test_g18_scores_backward_walks_without_unpushed_trials(tmp_path):
+    """G18 rewrites the shared flags' --standing-trials; a silent no-op would rerun G17's."""
+    env = {**ENV, "CHECK": "1", "RUN": "g18", "PYTHON": "echo", "RUN_DIR": str(tmp_path / "g18")}
+    p = subprocess.run(["bash", str(NEXT_CHUNK)], cwd=ROOT, env=env, capture_output=True,
+                       text=True, timeout=60)  # fmt: skip
+    argv = p.stdout.split()
+    assert p.returncode == 0 and argv.count("--standing-trials") == 1, p.stdout
+    assert argv[argv.index("--standing-trials") + 1] == "0"
+    assert argv[argv.index("--direction-score") + 1] == "backward"
+    assert argv[argv.index("--init") + 1] == "random"
+
+
 def test_bad_input_as_a_real_process_prints_no_traceback(tmp_path):
     out = tmp_path / "x"
     procs = [_spawn("--problem", "sphere", "--pop", "abc", "--out", out),

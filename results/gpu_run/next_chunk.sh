@@ -62,9 +62,9 @@
 #   L=540 RUN=g18 bash results/gpu_run/next_chunk.sh    # G18: the curriculum's first stage from
 #     random genomes, scoring the backward walk only, no unpushed trials, 300 generations
 #     (session 38: G17's stiff stander earns 2.99 of its 3.95 in its unpushed trials; A62 ran
-#     this on the CPU at 2 x 20 for 100 generations and its champion stays up 5-20 s at
-#     -0.1...-0.3 m/s, but by bracing against a 186-223 N push at 0.04-0.07 m/s, not by
-#     walking, and A63, the worse of two from it, fell back to leaning; if G18's champion
+#     this on the CPU at 2 x 20 for 150 generations and its champions stay up 5-20 s at
+#     -0.1...-0.3 m/s, but by bracing against a mean push of 179-229 N at 0.04-0.15 m/s, not
+#     by walking, and A63, the worse of two from it, fell back to leaning; if G18's champion
 #     too needs more than 100 N at -0.2 m/s in velocity.py, it is a brace, not a walk: stop it)
 # EVAL=1 first runs load.py, velocity.py (10 x 20 s) and noise.py on $D/champion.npz (about 180 s
 # on an H100) and packs them as $OUT/${RUN}_eval.tgz (experiments/gpu_eval.sh); L=0 then skips
@@ -95,7 +95,7 @@ case ${RUN:?set RUN=g1, g4, g6, g7, g8, g9, g10, g11, g12, g13, g14, g15, g16, g
   g15) X="$H15 --seed 15 --init results/champion.npz --push-point hip" ;;
   g16) X="$H15 --seed 16 --init results/probes/g13_gen154.npz --body-min waist_mass_kg=10 --fast-trials 2 --fast-min-speed-m-s 0.2 --fast-speed-m-s 0.3" ;;
   g17) X="--generations 800 --seed 17 --init random --select-trials 20 --select-top 4 --ankle-torque-nm 150" ;;
-  g18) A=${A/--standing-trials 3/--standing-trials 0}
+  g18) A=${A/--standing-trials 3/--standing-trials 0}  # tests/test_tango_cli.py checks it took
        X="--generations 300 --seed 18 --init random --direction-score backward --select-trials 20 --select-top 4 --ankle-torque-nm 150" ;;
   *) echo "next_chunk.sh: RUN must be g1, g4, g6, g7, g8, g9, g10, g11, g12, g13, g14, g15, g16, g17 or g18, got '$RUN'" >&2; exit 2 ;;
 esac
