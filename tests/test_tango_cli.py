@@ -370,6 +370,14 @@ def test_next_gpu_chunk_is_taken_by_the_committed_checkpoint(run, tmp_path):
     assert not (tmp_path / run).exists()
 
 
+def test_next_chunk_refuses_an_unknown_run_naming_every_run(tmp_path):
+    env = {**ENV, "CHECK": "1", "RUN": "g99", "PYTHON": "echo", "RUN_DIR": str(tmp_path / "x")}
+    p = subprocess.run(["bash", str(NEXT_CHUNK)], cwd=ROOT, env=env, capture_output=True,
+                       text=True, timeout=60)  # fmt: skip
+    assert p.returncode == 2 and p.stdout == "", p.stdout
+    assert p.stderr.split("one of: ")[1].split(";")[0].split() == GPU_RUNS, p.stderr
+
+
 def test_g18_scores_backward_walks_without_unpushed_trials(tmp_path):
     """G18 rewrites the shared flags' --standing-trials; a silent no-op would rerun G17's."""
     env = {**ENV, "CHECK": "1", "RUN": "g18", "PYTHON": "echo", "RUN_DIR": str(tmp_path / "g18")}

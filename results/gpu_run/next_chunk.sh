@@ -79,7 +79,8 @@ A="--islands 2 --pop 50 --standing-trials 3 --max-speed-m-s 0.35 --push-off-dead
 H="--generations 1000 --mutation 0.08 --mutation-prob 0.1 --mutation-decay 100 --select-trials 20 --select-top 4 --init results/probes/climb4.npz --ankle-torque-nm 150"
 # G12-G16: two 15 s heavy trials at 200 %, pushed to 0.25 m/s and scored forward, unloaded units
 H15="$H --max-load-pct 200 --fitness-units unloaded --heavy-trials 2 --heavy-seconds 15 --heavy-direction-score forward --heavy-speed-m-s 0.25"
-case ${RUN:?set RUN=g1, g4, g6, g7, g8, g9, g10, g11, g12, g13, g14, g15, g16, g17 or g18} in
+RUNS=$(grep -oE '^  g[0-9]+\)' "$0" | tr -d ' )' | paste -sd ' ')  # the case labels below, once
+case ${RUN:?set RUN to one of: $RUNS} in
   g1) A="--islands 2 --pop 50 --chunk 10 --checkpoint-every 10 --no-progress --standing-trials 2 --knee-pressure stance --knee-extend-rad-s 1 --max-flight-s 0.05"
       X="--generations ${G1:-1000} --seed 2 --init results/champion.npz --mutation 0.05 --mutation-decay 300" ;;
   g4) X="--generations ${G4:-1000} --seed 3 --init results/champion.npz --mutation 0.16 --mutation-prob 0.1 --mutation-decay 150 --max-load-pct 80" ;;
@@ -97,7 +98,7 @@ case ${RUN:?set RUN=g1, g4, g6, g7, g8, g9, g10, g11, g12, g13, g14, g15, g16, g
   g17) X="--generations 800 --seed 17 --init random --select-trials 20 --select-top 4 --ankle-torque-nm 150" ;;
   g18) A=${A/--standing-trials 3/--standing-trials 0}  # tests/test_tango_cli.py checks it took
        X="--generations 300 --seed 18 --init random --direction-score backward --select-trials 20 --select-top 4 --ankle-torque-nm 150" ;;
-  *) echo "next_chunk.sh: RUN must be g1, g4, g6, g7, g8, g9, g10, g11, g12, g13, g14, g15, g16, g17 or g18, got '$RUN'" >&2; exit 2 ;;
+  *) echo "next_chunk.sh: RUN must be one of: $RUNS; got '$RUN'" >&2; exit 2 ;;
 esac
 D=${RUN_DIR:-runs/$RUN}
 R=$([ -d "$D/checkpoints" ] && echo --resume)  # a run's first chunk starts it
