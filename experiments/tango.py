@@ -69,6 +69,7 @@ EVAL_FLAGS = {
     "hip_torque_nm": "--hip-torque-nm",
     "max_flight_s": "--max-flight-s",
     "push_point": "--push-point",
+    "push_max_n": "--push-max-n",
     "direction_score": "--direction-score",
     "min_speed_m_s": "--min-speed-m-s",
     "max_speed_m_s": "--max-speed-m-s",
@@ -96,6 +97,7 @@ LATER_EVAL_DEFAULTS = {
     "eval.knee_extend_rad_s": 10.0,
     "eval.max_flight_s": float("inf"),
     "eval.push_point": "com",
+    "eval.push_max_n": 250.0,
     "eval.direction_score": "worse",
     "eval.standing_trials": 0,
     "eval.max_load_pct": 0.0,
@@ -270,6 +272,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="biped: where the push acts on the torso: its centre of mass (com, default), which a "
         "load moves up, or the hip, where it exerts no moment about the hips (sim.push_xfrc; "
         "EVOLUTION.md, session 33)",
+    )
+    a(
+        "--push-max-n",
+        type=_float_in(*limits.PUSH_MAX_N, lo_open=True),
+        default=None,
+        help="biped: the push's saturation in N, (0, 10000] (default 250): §5.1 pushes 'with "
+        "just enough force' to reach the target, and a brace held off 250 N (sim.SimConfig; "
+        "EVOLUTION.md, session 39)",
     )
     a(
         "--direction-score",

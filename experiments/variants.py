@@ -200,6 +200,7 @@ def main(argv=None) -> int:
                     **dataclasses.asdict(settings["wiring"]),
                     "max_flight_s": settings["max_flight_s"],
                     "push_point": settings["push_point"],
+                    "push_max_n": settings["push_max_n"],
                     "variants": report,
                     "nudge": args.nudge,
                     "nudges": ranked,

@@ -99,6 +99,7 @@ def walk(genes, velocity, seconds, seed=0, noise=0.0, load_pct=0.0, one_sided=Tr
         "flight_s": float(r.flight_s),  # both feet in the air: a hop, not a walk
         "max_flight_s": settings["max_flight_s"],
         "push_point": settings["push_point"],
+        "push_max_n": settings["push_max_n"],
         "wiring": dataclasses.asdict(settings["wiring"]),
     }
 

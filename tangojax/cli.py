@@ -59,9 +59,9 @@ def add_load_flag(p: argparse.ArgumentParser) -> None:
 
 def add_walk_flags(p: argparse.ArgumentParser) -> None:
     """--knee-pressure / --knee-extend-rad-s / --push-off-deadzone / --ankle-torque-nm /
-    --hip-torque-nm / --max-flight-s / --push-point: override the walk settings that a genome file
-    records (controller.Wiring, the hop limit and the push point; tango.py writes them into
-    champion.npz).
+    --hip-torque-nm / --max-flight-s / --push-point / --push-max-n: override the walk settings
+    that a genome file records (controller.Wiring, the hop limit, the push point and cap; tango.py
+    writes them into champion.npz).
     `walk_flags(args)` collects them for `genome.walk_settings`."""
     p.add_argument(
         "--knee-pressure",
@@ -86,6 +86,21 @@ def add_walk_flags(p: argparse.ArgumentParser) -> None:
                    help="a walk ends as a fall when both feet stay in the air longer than this "
                    "(s; default: as the genome file records, else no limit)")  # fmt: skip
     add_push_point_flag(p)
+    p.add_argument("--push-max-n", type=push_max_value, default=None,
+                   help="the push's saturation in N, (0, 10000] (default: as the genome file "
+                   "records, else 250)")  # fmt: skip
+
+
+def push_max_value(text: str) -> float:
+    """argparse type of --push-max-n: a push cap in limits.PUSH_MAX_N (N)."""
+    try:
+        v = float(text)
+        limits.check_push_max_n(v)
+    except ValueError:
+        lo, hi = limits.PUSH_MAX_N
+        msg = f"must be a number in ({lo:g}, {hi:g}] N, got {text!r}"
+        raise argparse.ArgumentTypeError(msg) from None
+    return v
 
 
 def add_push_point_flag(p: argparse.ArgumentParser) -> None:

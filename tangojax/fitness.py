@@ -56,6 +56,9 @@ class EvalConfig:
     # where the push acts (sim.PUSH_POINTS): the torso's COM ("com", default) or the hip ("hip",
     # no moment about the hips; a genome carried at nearly the same ratio, EVOLUTION session 34)
     push_point: str = "com"
+    # the push's saturation, N (sim.SimConfig.push_max_n): §5.1 pushes "with just enough force
+    # to reach" the target; at 250 N a lean into the push held it off (session 38's brace)
+    push_max_n: float = 250.0
     # how a trial's forward and backward walks combine: "worse" (the paper's §5.1 step 4), "mean",
     # or one direction only ("forward", "backward": a curriculum stage; both are still walked)
     direction_score: str = "worse"
@@ -118,7 +121,8 @@ class EvalConfig:
     def sim_config(self) -> sim.SimConfig:
         return sim.SimConfig(seconds=self.longest_seconds(), early_exit=self.early_exit,
                              wiring=self.wiring(), max_flight_s=self.max_flight_s,
-                             push_point=self.push_point)  # fmt: skip
+                             push_point=self.push_point,
+                             push_max_n=self.push_max_n)  # fmt: skip
 
     def validate(self) -> None:
         """Raise ValueError naming the offending field."""
@@ -178,6 +182,7 @@ class EvalConfig:
         if not self.max_flight_s > 0:
             raise ValueError(f"max_flight_s must be > 0, got {self.max_flight_s}")
         limits.check_push_point(self.push_point)
+        limits.check_push_max_n(self.push_max_n)
         limits.check_pitch_reference(self.pitch_reference)
         check_direction_score(self.direction_score)
 

@@ -18,7 +18,7 @@ PER_NEURON = ("tau", "gain")
 EVOLVED_NAMES = tuple(controller.NEURON_NAMES[n] for n in controller.EVOLVED)
 WIRING_KEYS = tuple(f.name for f in dataclasses.fields(controller.Wiring))  # eval_<key> in .npz
 # what `walk_settings` reads (and lets override)
-WALK_KEYS = (*WIRING_KEYS, "max_flight_s", "push_point")
+WALK_KEYS = (*WIRING_KEYS, "max_flight_s", "push_point", "push_max_n")
 
 
 def handset() -> np.ndarray:
@@ -89,7 +89,8 @@ def hop_limit_s(meta: dict, override: float | None = None) -> float:
 
 
 def walk_settings(meta: dict, **overrides) -> dict:
-    """`sim.SimConfig` keyword arguments (wiring, max_flight_s, push_point) a genome was evolved
+    """`sim.SimConfig` keyword arguments (wiring, max_flight_s, push_point, push_max_n) a genome
+    was evolved
     with, from its metadata; a non-None override (a `WALK_KEYS` name) replaces the recorded value.
     ValueError if invalid."""
     unknown = set(overrides) - set(WALK_KEYS)
@@ -97,10 +98,15 @@ def walk_settings(meta: dict, **overrides) -> dict:
         raise ValueError(f"unknown walk setting(s) {', '.join(sorted(unknown))}")
     push_point = overrides.get("push_point") or str(meta.get("eval_push_point", "com"))
     limits.check_push_point(push_point)
+    push_max_n = overrides.get("push_max_n")
+    if push_max_n is None:  # genome files from before --push-max-n were pushed with ≤ 250 N
+        push_max_n = meta.get("eval_push_max_n", sim.SimConfig.push_max_n)
+    limits.check_push_max_n(float(push_max_n))
     return {
         "wiring": wiring(meta, **overrides),
         "max_flight_s": hop_limit_s(meta, overrides.get("max_flight_s")),
         "push_point": push_point,
+        "push_max_n": float(push_max_n),
     }
 
 
@@ -114,6 +120,8 @@ def describe(settings: dict) -> str:
         extra += f", hip torque {w.hip_torque_nm:g} N·m"
     if settings.get("push_point", "com") != "com":
         extra += f", push at the {settings['push_point']}"
+    if settings.get("push_max_n", sim.SimConfig.push_max_n) != sim.SimConfig.push_max_n:
+        extra += f", push cap {settings['push_max_n']:g} N"
     return (f"knee pressure {w.knee_pressure}, knee extension {w.knee_extend_rad_s:g} rad/s"
             f"{extra}, hop limit {settings['max_flight_s']:g} s")  # fmt: skip
 

@@ -26,6 +26,17 @@ def check_push_point(point: str) -> None:
         raise ValueError(f"push_point must be one of {PUSH_POINTS}, got {point!r}")
 
 
+# the push's saturation (sim.SimConfig.push_max_n), N: (lo, hi], finite. 250 N held a brace that
+# leaned into the push (EVOLUTION.md, session 38); 10 kN is 25 body weights, past any walk's need
+PUSH_MAX_N = (0.0, 10000.0)
+
+
+def check_push_max_n(v: float) -> None:
+    """ValueError unless `v` is a finite push cap in PUSH_MAX_N's (lo, hi] (N)."""
+    if not within(v, *PUSH_MAX_N, lo_open=True):
+        raise ValueError(f"push_max_n must be in ({PUSH_MAX_N[0]:g}, {PUSH_MAX_N[1]:g}] N, got {v}")
+
+
 # how a trial's forward and backward walks combine (fitness.EvalConfig.direction_score and the
 # heavy and fast trials' own rules): the worse of the two (the paper), their mean, or one only
 DIRECTION_SCORES = ("worse", "mean", "forward", "backward")

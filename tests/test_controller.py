@@ -272,6 +272,20 @@ def test_torque_scale_moves_its_joints_cap_only(field, neuron, joint):
             controller.Wiring(**{field: bad}).validate()
 
 
+def test_push_cap_flag_and_validator_share_one_range():
+    """--push-max-n of walk.py & co. (cli.push_max_value) refuses what limits.check_push_max_n
+    refuses: 0, over 10 kN, not finite, not a number."""
+    import argparse
+
+    from tangojax import cli, limits
+
+    lo, hi = limits.PUSH_MAX_N
+    assert cli.push_max_value("1000") == 1000.0 and cli.push_max_value(repr(hi)) == hi
+    for bad in (repr(lo), repr(hi + 1), "-5", "inf", "nan", "lots"):
+        with pytest.raises(argparse.ArgumentTypeError, match=r"\(0, 10000\] N"):
+            cli.push_max_value(bad)
+
+
 def test_wiring_ranges_are_one_table_for_the_validator_and_the_flags():
     """limits.WIRING_RANGES decides for Wiring.validate and cli.wiring_value (walk.py & co.,
     tango.py) alike, at both ends of every range."""
@@ -316,7 +330,14 @@ def test_wiring_is_read_from_genome_metadata_and_validated():
         "wiring": controller.Wiring("stance", 1.0),
         "max_flight_s": 0.1,
         "push_point": "com",  # genome files from before --push-point
+        "push_max_n": 250.0,  # … and from before --push-max-n
     }
+    assert genome.walk_settings({"eval_push_max_n": 1000.0})["push_max_n"] == 1000.0
+    assert genome.walk_settings({"eval_push_max_n": 1000.0}, push_max_n=250.0)["push_max_n"] == 250
+    assert "push cap 1000 N" in genome.describe(genome.walk_settings({}, push_max_n=1000.0))
+    assert "push cap" not in genome.describe(genome.walk_settings({}))
+    with pytest.raises(ValueError, match="push_max_n"):
+        genome.walk_settings({"eval_push_max_n": 0.0})
     assert genome.walk_settings({"eval_push_point": "hip"})["push_point"] == "hip"
     assert genome.walk_settings({"eval_push_point": "hip"}, push_point="com")["push_point"] == "com"
     assert "push at the hip" in genome.describe(genome.walk_settings({}, push_point="hip"))

@@ -407,6 +407,15 @@ def test_torque_measure_reaches_the_population_score_and_the_selection():
     assert fitness.select_config(cfg, 4).torque_measure == "cap"
 
 
+def test_push_cap_reaches_the_walks_and_a_bad_one_is_refused():
+    assert fitness.EvalConfig().sim_config().push_max_n == sim.SimConfig().push_max_n == 250.0
+    assert fitness.EvalConfig(push_max_n=1000.0).sim_config().push_max_n == 1000.0
+    fitness.EvalConfig(push_max_n=1000.0).validate()
+    for bad in (0.0, -5.0, float("inf"), float("nan"), 2e4):
+        with pytest.raises(ValueError, match="push_max_n must be in"):
+            fitness.EvalConfig(push_max_n=bad).validate()
+
+
 def test_push_point_reaches_the_walks_and_a_bad_one_is_refused():
     assert fitness.EvalConfig().sim_config().push_point == "com"
     assert fitness.EvalConfig(push_point="hip").sim_config().push_point == "hip"

@@ -117,6 +117,25 @@ def test_push_is_one_sided(base_model, traced):
     assert np.all(np.asarray(tr0.push_force_n) == 0)
 
 
+def test_push_rises_to_its_cap_against_a_body_that_does_not_move(base_model):
+    """Every joint and the root's slide welded: v stays 0, so the I-P push grows as Ki·v_t·t and
+    stops at push_max_n, here above the default 250 N that a brace held off (session 38)."""
+    m = base_model
+    arm = jnp.asarray(m.dof_armature).at[:].set(1e12)
+    flags = m.opt.disableflags | mjx.DisableBit.CONTACT | mjx.DisableBit.GRAVITY
+    stuck = m.replace(dof_armature=arm, opt=m.opt.replace(disableflags=flags))
+    cfg = sim.SimConfig(seconds=2.0, record_every=1, push_max_n=300.0)
+    sc = sim.scenario(genome.handset(), jax.random.PRNGKey(1), 0.25)
+    _, tr = jax.jit(lambda mm, s: sim.rollout(mm, s, cfg))(stuck, sc)
+    push, v = np.asarray(tr.push_force_n), np.asarray(tr.torso_vel_m_s)
+    t = np.arange(1, push.size + 1) * body.TIMESTEP_S * cfg.record_every
+    assert np.abs(v).max() < 1e-3
+    rising = t < 1.2  # Ki·v_t = 900 × 0.25 = 225 N/s reaches 300 N at 1.33 s
+    np.testing.assert_allclose(push[rising], cfg.push_ki_n_m * 0.25 * t[rising], rtol=0.02, atol=1)
+    assert push.max() == pytest.approx(300.0) and push[-1] == pytest.approx(300.0)
+    assert np.sum(push > sim.SimConfig().push_max_n) > 0.25 * push.size
+
+
 def test_step_counter_counts_scripted_gait():
     """Alternating touchdowns every 0.4 s, landing foot 0.2 m ahead: one forward step each."""
     w = 400.0

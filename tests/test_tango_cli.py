@@ -212,6 +212,9 @@ def tango():
         (["--max-flight-s", "0"], "--max-flight-s"),
         (["--max-flight-s", "0.05"], "--max-flight-s"),  # sphere has no walks
         (["--push-point", "hip"], "--push-point"),
+        (["--push-max-n", "1000"], "--push-max-n"),  # sphere has no push
+        (["--problem", "biped", "--push-max-n", "0"], "--push-max-n"),
+        (["--problem", "biped", "--push-max-n", "20000"], "--push-max-n"),
         (["--problem", "biped", "--push-point", "toe"], "--push-point"),
         (["--pitch-reference", "push"], "--pitch-reference"),  # sphere has no torso
         (["--problem", "biped", "--pitch-reference", "tilt"], "--pitch-reference"),
@@ -378,9 +381,11 @@ def test_next_chunk_refuses_an_unknown_run_naming_every_run(tmp_path):
     assert p.stderr.split("one of: ")[1].split(";")[0].split() == GPU_RUNS, p.stderr
 
 
-def test_g18_scores_backward_walks_without_unpushed_trials(tmp_path):
-    """G18 rewrites the shared flags' --standing-trials; a silent no-op would rerun G17's."""
-    env = {**ENV, "CHECK": "1", "RUN": "g18", "PYTHON": "echo", "RUN_DIR": str(tmp_path / "g18")}
+@pytest.mark.parametrize("run, push_max_n", [("g18", None), ("g19", "1000")])
+def test_g18_scores_backward_walks_without_unpushed_trials(run, push_max_n, tmp_path):
+    """G18 and G19 rewrite the shared flags' --standing-trials; a silent no-op would rerun G17's.
+    G19 differs from G18 by the push's cap only."""
+    env = {**ENV, "CHECK": "1", "RUN": run, "PYTHON": "echo", "RUN_DIR": str(tmp_path / run)}
     p = subprocess.run(["bash", str(NEXT_CHUNK)], cwd=ROOT, env=env, capture_output=True,
                        text=True, timeout=60)  # fmt: skip
     argv = p.stdout.split()
@@ -388,6 +393,8 @@ def test_g18_scores_backward_walks_without_unpushed_trials(tmp_path):
     assert argv[argv.index("--standing-trials") + 1] == "0"
     assert argv[argv.index("--direction-score") + 1] == "backward"
     assert argv[argv.index("--init") + 1] == "random"
+    cap = argv[argv.index("--push-max-n") + 1] if "--push-max-n" in argv else None
+    assert cap == push_max_n
 
 
 def test_bad_input_as_a_real_process_prints_no_traceback(tmp_path):

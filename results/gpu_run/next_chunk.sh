@@ -66,6 +66,9 @@
 #     -0.1...-0.3 m/s, but by bracing against a mean push of 179-229 N at 0.04-0.15 m/s, not
 #     by walking, and A63, the worse of two from it, fell back to leaning; if G18's champion
 #     too needs more than 100 N at -0.2 m/s in velocity.py, it is a brace, not a walk: stop it)
+#   L=540 RUN=g19 bash results/gpu_run/next_chunk.sh    # G19: G18 with the push's cap at 1000 N
+#     instead of 250 (--push-max-n; session 39): §5.1 pushes "with just enough force to reach a
+#     desired velocity", and A62's brace held off a push wound up against the 250 N cap
 # EVAL=1 first runs load.py, velocity.py (10 x 20 s) and noise.py on $D/champion.npz (about 180 s
 # on an H100) and packs them as $OUT/${RUN}_eval.tgz (experiments/gpu_eval.sh); L=0 then skips
 # the chunk. Session 37 chained the tests into a chunk's command without packing them, and lost
@@ -98,6 +101,8 @@ case ${RUN:?set RUN to one of: $RUNS} in
   g17) X="--generations 800 --seed 17 --init random --select-trials 20 --select-top 4 --ankle-torque-nm 150" ;;
   g18) A=${A/--standing-trials 3/--standing-trials 0}  # tests/test_tango_cli.py checks it took
        X="--generations 300 --seed 18 --init random --direction-score backward --select-trials 20 --select-top 4 --ankle-torque-nm 150" ;;
+  g19) A=${A/--standing-trials 3/--standing-trials 0}
+       X="--generations 300 --seed 19 --init random --direction-score backward --select-trials 20 --select-top 4 --ankle-torque-nm 150 --push-max-n 1000" ;;
   *) echo "next_chunk.sh: RUN must be one of: $RUNS; got '$RUN'" >&2; exit 2 ;;
 esac
 D=${RUN_DIR:-runs/$RUN}
