@@ -69,6 +69,13 @@
 #   L=540 RUN=g19 bash results/gpu_run/next_chunk.sh    # G19: G18 with the push's cap at 1000 N
 #     instead of 250 (--push-max-n; session 39): §5.1 pushes "with just enough force to reach a
 #     desired velocity", and A62's brace held off a push wound up against the 250 N cap
+#     session 39: 0 -> 160 on an H100, 1.0-2.3 s/gen, checkpoint 160 in results/gpu_run/g19;
+#     selection 6.255 (generation 155): its champion walks backward at -0.1/-0.2/-0.3 m/s for
+#     20 s in 10 of 10 (within 3 % of the target, about 21 N of push) and stands 20 s unpushed,
+#     the first walk from random genomes here; it falls when pushed forward
+#   L=540 RUN=g20 bash results/gpu_run/next_chunk.sh    # G20: the curriculum's second stage at the
+#     paper's scale: the worse of two directions (the paper's step 4), 3 unpushed trials, from
+#     G19's generation-155 champion, as A12 followed A11 (session 4), push cap 1000 N
 # EVAL=1 first runs load.py, velocity.py (10 x 20 s) and noise.py on $D/champion.npz (about 180 s
 # on an H100) and packs them as $OUT/${RUN}_eval.tgz (experiments/gpu_eval.sh); L=0 then skips
 # the chunk. Session 37 chained the tests into a chunk's command without packing them, and lost
@@ -103,6 +110,7 @@ case ${RUN:?set RUN to one of: $RUNS} in
        X="--generations 300 --seed 18 --init random --direction-score backward --select-trials 20 --select-top 4 --ankle-torque-nm 150" ;;
   g19) A=${A/--standing-trials 3/--standing-trials 0}
        X="--generations 300 --seed 19 --init random --direction-score backward --select-trials 20 --select-top 4 --ankle-torque-nm 150 --push-max-n 1000" ;;
+  g20) X="--generations 400 --seed 20 --init results/probes/g19_gen155.npz --mutation 0.1 --mutation-decay 200 --select-trials 20 --select-top 4 --ankle-torque-nm 150 --push-max-n 1000" ;;
   *) echo "next_chunk.sh: RUN must be one of: $RUNS; got '$RUN'" >&2; exit 2 ;;
 esac
 D=${RUN_DIR:-runs/$RUN}
