@@ -30,7 +30,7 @@ except ImportError:  # running from a checkout without `pip install -e .`
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from tangojax import limits  # noqa: E402  (jax-free: bad flags still fail fast)
-from tangojax.cli import wiring_value  # noqa: E402
+from tangojax.cli import push_max_value, wiring_value  # noqa: E402
 
 PROG = "tango.py"
 SELECT_TOP = 4  # --select-top's default
@@ -275,7 +275,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     a(
         "--push-max-n",
-        type=_float_in(*limits.PUSH_MAX_N, lo_open=True),
+        type=push_max_value,  # the range walk.py & co. check too (limits.PUSH_MAX_N)
         default=None,
         help="biped: the push's saturation in N, (0, 10000] (default 250): §5.1 pushes 'with "
         "just enough force' to reach the target, and a brace held off 250 N (sim.SimConfig; "

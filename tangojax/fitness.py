@@ -58,7 +58,7 @@ class EvalConfig:
     push_point: str = "com"
     # the push's saturation, N (sim.SimConfig.push_max_n): §5.1 pushes "with just enough force
     # to reach" the target; at 250 N a lean into the push held it off (session 38's brace)
-    push_max_n: float = 250.0
+    push_max_n: float = sim.SimConfig.push_max_n
     # how a trial's forward and backward walks combine: "worse" (the paper's §5.1 step 4), "mean",
     # or one direction only ("forward", "backward": a curriculum stage; both are still walked)
     direction_score: str = "worse"

@@ -90,9 +90,8 @@ def hop_limit_s(meta: dict, override: float | None = None) -> float:
 
 def walk_settings(meta: dict, **overrides) -> dict:
     """`sim.SimConfig` keyword arguments (wiring, max_flight_s, push_point, push_max_n) a genome
-    was evolved
-    with, from its metadata; a non-None override (a `WALK_KEYS` name) replaces the recorded value.
-    ValueError if invalid."""
+    was evolved with, from its metadata; a non-None override (a `WALK_KEYS` name) replaces the
+    recorded value. ValueError if invalid."""
     unknown = set(overrides) - set(WALK_KEYS)
     if unknown:
         raise ValueError(f"unknown walk setting(s) {', '.join(sorted(unknown))}")

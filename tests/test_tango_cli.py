@@ -384,7 +384,7 @@ def test_next_chunk_refuses_an_unknown_run_naming_every_run(tmp_path):
 @pytest.mark.parametrize("run, push_max_n", [("g18", None), ("g19", "1000")])
 def test_g18_scores_backward_walks_without_unpushed_trials(run, push_max_n, tmp_path):
     """G18 and G19 rewrite the shared flags' --standing-trials; a silent no-op would rerun G17's.
-    G19 differs from G18 by the push's cap only."""
+    G19 adds the push's cap (test_g19_is_g18_with_the_push_cap)."""
     env = {**ENV, "CHECK": "1", "RUN": run, "PYTHON": "echo", "RUN_DIR": str(tmp_path / run)}
     p = subprocess.run(["bash", str(NEXT_CHUNK)], cwd=ROOT, env=env, capture_output=True,
                        text=True, timeout=60)  # fmt: skip
@@ -395,6 +395,24 @@ def test_g18_scores_backward_walks_without_unpushed_trials(run, push_max_n, tmp_
     assert argv[argv.index("--init") + 1] == "random"
     cap = argv[argv.index("--push-max-n") + 1] if "--push-max-n" in argv else None
     assert cap == push_max_n
+
+
+def test_g19_is_g18_with_the_push_cap(tmp_path):
+    """A62 (250 N) against A64 (1000 N) was the cap's test; G19 against G18 must be the same
+    comparison at 2 x 50: the same command but the seed and --push-max-n 1000."""
+
+    def argv(run):
+        env = {**ENV, "CHECK": "1", "RUN": run, "PYTHON": "echo", "RUN_DIR": str(tmp_path / "x")}
+        p = subprocess.run(["bash", str(NEXT_CHUNK)], cwd=ROOT, env=env, capture_output=True,
+                           text=True, timeout=60)  # fmt: skip
+        assert p.returncode == 0, p.stderr
+        a = p.stdout.split()
+        i = a.index("--seed")
+        return a[:i] + a[i + 2 :]
+
+    g18, g19 = argv("g18"), argv("g19")
+    i = g19.index("--push-max-n")
+    assert g19[i + 1] == "1000" and g19[:i] + g19[i + 2 :] == g18
 
 
 def test_bad_input_as_a_real_process_prints_no_traceback(tmp_path):
