@@ -70,6 +70,8 @@ EVAL_FLAGS = {
     "max_flight_s": "--max-flight-s",
     "push_point": "--push-point",
     "push_max_n": "--push-max-n",
+    "internal_noise": "--internal-noise",
+    "external_noise": "--external-noise",
     "direction_score": "--direction-score",
     "min_speed_m_s": "--min-speed-m-s",
     "max_speed_m_s": "--max-speed-m-s",
@@ -281,6 +283,15 @@ def build_parser() -> argparse.ArgumentParser:
         "just enough force' to reach the target, and a brace held off 250 N (sim.SimConfig; "
         "EVOLUTION.md, session 39)",
     )
+    for kind, eq in (("internal", "3: body parameters and actuators"), ("external", "4: forces")):
+        a(
+            f"--{kind}-noise",
+            type=float,
+            default=None,
+            help=f"biped: e of equation ({eq}) in every trial, a fraction in [0, 0.5] "
+            "(default 0: the paper evolves without noise and tests it after, Fig. 5; "
+            "EVOLUTION.md, session 40)",
+        )
     a(
         "--direction-score",
         choices=limits.DIRECTION_SCORES,

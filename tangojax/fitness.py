@@ -43,8 +43,10 @@ class EvalConfig:
     # |pitch|, the paper) or "push", the lean at which gravity cancels the push's moment about
     # the hip (sim.push_lean_rad), so that leaning into the push is not charged (session 35)
     pitch_reference: str = "upright"
-    internal_noise: float = 0.0  # e of equation (3) during evolution (fraction)
-    external_noise: float = 0.0  # e of equation (4) during evolution (fraction)
+    # e of equations (3) and (4) in every trial during evolution, a fraction in limits.NOISE:
+    # the paper tests noise after evolution (Fig. 5) and evolves without it (EVOLUTION.md, s. 40)
+    internal_noise: float = 0.0
+    external_noise: float = 0.0
     early_exit: bool = True  # stop a batch once all its walks fell (sim.SimConfig.early_exit)
     # controller.Wiring, flat so that flags and champion.npz metadata stay scalars
     knee_pressure: str = controller.PAPER.knee_pressure
@@ -176,8 +178,8 @@ class EvalConfig:
         ):
             if getattr(self, name) != getattr(EvalConfig, name) and not getattr(self, group):
                 raise ValueError(f"{name} needs {group} > 0 (the trials it {verb})")
-        if self.internal_noise < 0 or self.external_noise < 0:
-            raise ValueError("noise levels must be ≥ 0")
+        limits.check_noise("internal_noise", self.internal_noise)
+        limits.check_noise("external_noise", self.external_noise)
         self.wiring().validate()
         if not self.max_flight_s > 0:
             raise ValueError(f"max_flight_s must be > 0, got {self.max_flight_s}")

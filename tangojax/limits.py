@@ -37,6 +37,17 @@ def check_push_max_n(v: float) -> None:
         raise ValueError(f"push_max_n must be in ({PUSH_MAX_N[0]:g}, {PUSH_MAX_N[1]:g}] N, got {v}")
 
 
+# e of equations (3) and (4) during evolution (fitness.EvalConfig.internal_noise/external_noise),
+# as a fraction: [lo, hi]. Fig. 5 tests up to 50 %; at 100 % a body parameter may reach 0
+NOISE = (0.0, 0.5)
+
+
+def check_noise(name: str, v: float) -> None:
+    """ValueError unless `v` is a finite noise level in NOISE's [lo, hi] (a fraction)."""
+    if not within(v, *NOISE):
+        raise ValueError(f"{name} must be a fraction in [{NOISE[0]:g}, {NOISE[1]:g}], got {v}")
+
+
 # how a trial's forward and backward walks combine (fitness.EvalConfig.direction_score and the
 # heavy and fast trials' own rules): the worse of the two (the paper), their mean, or one only
 DIRECTION_SCORES = ("worse", "mean", "forward", "backward")

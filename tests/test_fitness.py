@@ -121,6 +121,24 @@ def test_standing_trials_are_unpushed_and_the_rest_keep_their_draws():
         fitness.make_evaluate(fitness.EvalConfig(trials=2, standing_trials=3))
 
 
+def test_training_noise_reaches_every_walk_and_leaves_the_draws_alone():
+    """--internal-noise / --external-noise: every scenario carries the level, and the speeds and
+    walk keys are those of a noiseless evaluation (common random numbers across levels)."""
+    genomes = population()
+    cfg = fitness.EvalConfig(trials=4, internal_noise=0.1, external_noise=0.05)
+    sc = trials.scenarios(jax.random.PRNGKey(4), genomes, cfg)
+    sc0 = trials.scenarios(jax.random.PRNGKey(4), genomes, fitness.EvalConfig(trials=4))
+    np.testing.assert_allclose(sc.internal_noise, np.full(3 * 4 * 2, 0.1), rtol=1e-6)
+    np.testing.assert_allclose(sc.external_noise, np.full(3 * 4 * 2, 0.05), rtol=1e-6)
+    assert np.all(np.asarray(sc0.internal_noise) == 0.0)
+    np.testing.assert_array_equal(sc.target_velocity_m_s, sc0.target_velocity_m_s)
+    np.testing.assert_array_equal(jax.random.key_data(sc.key), jax.random.key_data(sc0.key))
+    for name, bad in (("internal_noise", 0.6), ("external_noise", -0.1),
+                      ("internal_noise", float("nan"))):  # fmt: skip
+        with pytest.raises(ValueError, match=f"^{name} must be a fraction in \\[0, 0.5\\]"):
+            fitness.EvalConfig(**{name: bad}).validate()
+
+
 def test_training_loads_are_a_shared_fraction_of_each_body_and_leave_speeds_alone():
     genomes = population()
     cfg = fitness.EvalConfig(trials=4, max_load_pct=50.0)

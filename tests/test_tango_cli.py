@@ -215,6 +215,9 @@ def tango():
         (["--push-max-n", "1000"], "--push-max-n"),  # sphere has no push
         (["--problem", "biped", "--push-max-n", "0"], "--push-max-n"),
         (["--problem", "biped", "--push-max-n", "20000"], "--push-max-n"),
+        (["--internal-noise", "0.1"], "--internal-noise"),  # sphere has no body
+        (["--problem", "biped", "--internal-noise", "0.6"], "--internal-noise"),
+        (["--problem", "biped", "--external-noise", "-0.1"], "--external-noise"),
         (["--problem", "biped", "--push-point", "toe"], "--push-point"),
         (["--pitch-reference", "push"], "--pitch-reference"),  # sphere has no torso
         (["--problem", "biped", "--pitch-reference", "tilt"], "--pitch-reference"),
