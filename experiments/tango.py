@@ -288,9 +288,9 @@ def build_parser() -> argparse.ArgumentParser:
             f"--{kind}-noise",
             type=float,
             default=None,
-            help=f"biped: e of equation ({eq}) in every trial, a fraction in [0, 0.5] "
-            "(default 0: the paper evolves without noise and tests it after, Fig. 5; "
-            "EVOLUTION.md, session 40)",
+            help=f"biped: e of equation ({eq}) in every trial, the selection trials' too, a "
+            f"fraction in [{limits.NOISE[0]:g}, {limits.NOISE[1]:g}] (default 0: the paper evolves "
+            "without noise and tests it after, Fig. 5; EVOLUTION.md, session 40)",
         )
     a(
         "--direction-score",
