@@ -30,7 +30,7 @@ except ImportError:  # running from a checkout without `pip install -e .`
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from tangojax import limits  # noqa: E402  (jax-free: bad flags still fail fast)
-from tangojax.cli import push_max_value, wiring_value  # noqa: E402
+from tangojax.cli import noise_value, push_max_value, wiring_value  # noqa: E402
 
 PROG = "tango.py"
 SELECT_TOP = 4  # --select-top's default
@@ -286,7 +286,7 @@ def build_parser() -> argparse.ArgumentParser:
     for kind, eq in (("internal", "3: body parameters and actuators"), ("external", "4: forces")):
         a(
             f"--{kind}-noise",
-            type=float,
+            type=noise_value,
             default=None,
             help=f"biped: e of equation ({eq}) in every trial, the selection trials' too, a "
             f"fraction in [{limits.NOISE[0]:g}, {limits.NOISE[1]:g}] (default 0: the paper evolves "

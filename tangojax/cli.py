@@ -91,6 +91,12 @@ def add_walk_flags(p: argparse.ArgumentParser) -> None:
                    "records, else 250)")  # fmt: skip
 
 
+# argparse type of tango.py's --internal-noise / --external-noise: e as a fraction in
+# limits.NOISE, checked as the flag is parsed (fitness.EvalConfig.validate checks it again)
+noise_value = _number(float, lambda v: limits.within(v, *limits.NOISE),
+                      f"a fraction in [{limits.NOISE[0]:g}, {limits.NOISE[1]:g}]")  # fmt: skip
+
+
 def push_max_value(text: str) -> float:
     """argparse type of --push-max-n: a push cap in limits.PUSH_MAX_N (N)."""
     try:
