@@ -289,7 +289,7 @@ def build_parser() -> argparse.ArgumentParser:
             type=noise_value,
             default=None,
             help=f"biped: e of equation ({eq}) in every trial, the selection trials' too, a "
-            f"fraction in [{limits.NOISE[0]:g}, {limits.NOISE[1]:g}] (default 0: the paper evolves "
+            f"fraction in {limits.NOISE_TEXT} (default 0: the paper evolves "
             "without noise and tests it after, Fig. 5; EVOLUTION.md, session 40)",
         )
     a(

@@ -94,7 +94,7 @@ def add_walk_flags(p: argparse.ArgumentParser) -> None:
 # argparse type of tango.py's --internal-noise / --external-noise: e as a fraction in
 # limits.NOISE, checked as the flag is parsed (fitness.EvalConfig.validate checks it again)
 noise_value = _number(float, lambda v: limits.within(v, *limits.NOISE),
-                      f"a fraction in [{limits.NOISE[0]:g}, {limits.NOISE[1]:g}]")  # fmt: skip
+                      f"a fraction in {limits.NOISE_TEXT}")  # fmt: skip
 
 
 def push_max_value(text: str) -> float:

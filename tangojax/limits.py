@@ -40,12 +40,13 @@ def check_push_max_n(v: float) -> None:
 # e of equations (3) and (4) during evolution (fitness.EvalConfig.internal_noise/external_noise),
 # as a fraction: [lo, hi]. Fig. 5 tests up to 50 %; at 100 % a body parameter may reach 0
 NOISE = (0.0, 0.5)
+NOISE_TEXT = f"[{NOISE[0]:g}, {NOISE[1]:g}]"  # as flags and errors write it
 
 
 def check_noise(name: str, v: float) -> None:
     """ValueError unless `v` is a finite noise level in NOISE's [lo, hi] (a fraction)."""
     if not within(v, *NOISE):
-        raise ValueError(f"{name} must be a fraction in [{NOISE[0]:g}, {NOISE[1]:g}], got {v}")
+        raise ValueError(f"{name} must be a fraction in {NOISE_TEXT}, got {v}")
 
 
 # how a trial's forward and backward walks combine (fitness.EvalConfig.direction_score and the
