@@ -76,6 +76,11 @@
 #   L=540 RUN=g20 bash results/gpu_run/next_chunk.sh    # G20: the curriculum's second stage at the
 #     paper's scale: the worse of two directions (the paper's step 4), 3 unpushed trials, from
 #     G19's generation-155 champion, as A12 followed A11 (session 4), push cap 1000 N
+#   L=540 RUN=g21 bash results/gpu_run/next_chunk.sh    # G21: A67's stage at the paper's scale
+#     with two unloaded fast trials at 0.25-0.3 m/s (session 41: A67, from random genomes via
+#     G19 -> A65 -> A66 on the CPU at 2 x 20, takes 83.1 / 12.5 steps at 10 / 50 % internal
+#     noise and walks -0.3...+0.2 m/s, but runs to 0.43 m/s and falls when pushed to +0.3);
+#     20 s trials at 10 % internal noise, from A67's generation-58 champion
 # EVAL=1 first runs load.py, velocity.py (10 x 20 s) and noise.py on $D/champion.npz (about 180 s
 # on an H100) and packs them as $OUT/${RUN}_eval.tgz (experiments/gpu_eval.sh); L=0 then skips
 # the chunk. Session 37 chained the tests into a chunk's command without packing them, and lost
@@ -111,6 +116,8 @@ case ${RUN:?set RUN to one of: $RUNS} in
   g19) A=${A/--standing-trials 3/--standing-trials 0}
        X="--generations 300 --seed 19 --init random --direction-score backward --select-trials 20 --select-top 4 --ankle-torque-nm 150 --push-max-n 1000" ;;
   g20) X="--generations 400 --seed 20 --init results/probes/g19_gen155.npz --mutation 0.1 --mutation-decay 200 --select-trials 20 --select-top 4 --ankle-torque-nm 150 --push-max-n 1000" ;;
+  g21) A=${A/--standing-trials 3/--standing-trials 0}
+       X="--generations 300 --seed 21 --init results/probes/a67_gen58.npz --mutation 0.05 --mutation-decay 100 --episode-seconds 20 --internal-noise 0.1 --fast-trials 2 --fast-min-speed-m-s 0.25 --fast-speed-m-s 0.3 --select-trials 20 --select-top 4 --ankle-torque-nm 150 --push-max-n 1000" ;;
   *) echo "next_chunk.sh: RUN must be one of: $RUNS; got '$RUN'" >&2; exit 2 ;;
 esac
 D=${RUN_DIR:-runs/$RUN}
