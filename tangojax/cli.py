@@ -87,8 +87,8 @@ def add_walk_flags(p: argparse.ArgumentParser) -> None:
                    "(s; default: as the genome file records, else no limit)")  # fmt: skip
     add_push_point_flag(p)
     p.add_argument("--push-max-n", type=push_max_value, default=None,
-                   help="the push's saturation in N, (0, 10000] (default: as the genome file "
-                   "records, else 250)")  # fmt: skip
+                   help=f"the push's saturation, {limits.PUSH_MAX_TEXT} (default: as the genome "
+                   "file records, else 250)")  # fmt: skip
 
 
 # argparse type of tango.py's --internal-noise / --external-noise: e as a fraction in
@@ -103,8 +103,7 @@ def push_max_value(text: str) -> float:
         v = float(text)
         limits.check_push_max_n(v)
     except ValueError:
-        lo, hi = limits.PUSH_MAX_N
-        msg = f"must be a number in ({lo:g}, {hi:g}] N, got {text!r}"
+        msg = f"must be a number in {limits.PUSH_MAX_TEXT}, got {text!r}"
         raise argparse.ArgumentTypeError(msg) from None
     return v
 

@@ -29,12 +29,13 @@ def check_push_point(point: str) -> None:
 # the push's saturation (sim.SimConfig.push_max_n), N: (lo, hi], finite. 250 N held a brace that
 # leaned into the push (EVOLUTION.md, session 38); 10 kN is 25 body weights, past any walk's need
 PUSH_MAX_N = (0.0, 10000.0)
+PUSH_MAX_TEXT = f"({PUSH_MAX_N[0]:g}, {PUSH_MAX_N[1]:g}] N"  # as flags and errors write it
 
 
 def check_push_max_n(v: float) -> None:
     """ValueError unless `v` is a finite push cap in PUSH_MAX_N's (lo, hi] (N)."""
     if not within(v, *PUSH_MAX_N, lo_open=True):
-        raise ValueError(f"push_max_n must be in ({PUSH_MAX_N[0]:g}, {PUSH_MAX_N[1]:g}] N, got {v}")
+        raise ValueError(f"push_max_n must be in {PUSH_MAX_TEXT}, got {v}")
 
 
 # e of equations (3) and (4) during evolution (fitness.EvalConfig.internal_noise/external_noise),
