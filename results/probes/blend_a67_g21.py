@@ -7,6 +7,8 @@ from A67, so the two share a lineage), saved beside this file with G21's metadat
 import sys
 from pathlib import Path
 
+from _run import save_genome
+
 from tangojax import genome
 
 HERE = Path(__file__).parent
@@ -14,6 +16,6 @@ a, _ = genome.load(str(HERE / "a67_gen58.npz"))
 b, meta = genome.load(str(HERE / "g21_gen264.npz"))
 for alpha in map(float, sys.argv[1:]):
     out = HERE / f"blend_a67_g21_a{alpha:g}.npz"
-    genome.save(str(out), alpha * a + (1 - alpha) * b, **meta, blend_alpha=alpha,
+    save_genome(out, alpha * a + (1 - alpha) * b, meta, blend_alpha=alpha,
                 blend_of="a67_gen58.npz, g21_gen264.npz")  # fmt: skip
     print(f"wrote {out}")
