@@ -81,6 +81,9 @@
 #     G19 -> A65 -> A66 on the CPU at 2 x 20, takes 83.1 / 12.5 steps at 10 / 50 % internal
 #     noise and walks -0.3...+0.2 m/s, but runs to 0.43 m/s and falls when pushed to +0.3);
 #     20 s trials at 10 % internal noise, from A67's generation-58 champion
+#     session 41: 0 -> 280 on an H200, 4.8-5.3 s/gen, checkpoint 280 in results/gpu_run/g21;
+#     selection 13.611 (generation 264): its champion walks +0.3 m/s but falls at +0.2 in 3 of
+#     10; 0.75 x A67 + 0.25 x it (results/probes/blend_a67_g21_a0.75.npz) walks 70 of 70
 # EVAL=1 first runs load.py, velocity.py (10 x 20 s) and noise.py on $D/champion.npz (about 180 s
 # on an H100) and packs them as $OUT/${RUN}_eval.tgz (experiments/gpu_eval.sh); L=0 then skips
 # the chunk. Session 37 chained the tests into a chunk's command without packing them, and lost
