@@ -131,6 +131,7 @@ def test_training_noise_reaches_every_walk_and_leaves_the_draws_alone():
     np.testing.assert_allclose(sc.internal_noise, np.full(3 * 4 * 2, 0.1), rtol=1e-6)
     np.testing.assert_allclose(sc.external_noise, np.full(3 * 4 * 2, 0.05), rtol=1e-6)
     assert np.all(np.asarray(sc0.internal_noise) == 0.0)
+    assert np.all(np.asarray(sc0.external_noise) == 0.0)
     np.testing.assert_array_equal(sc.target_velocity_m_s, sc0.target_velocity_m_s)
     np.testing.assert_array_equal(jax.random.key_data(sc.key), jax.random.key_data(sc0.key))
     for name, bad in (("internal_noise", 0.6), ("external_noise", -0.1),
