@@ -84,6 +84,11 @@
 #     session 41: 0 -> 280 on an H200, 4.8-5.3 s/gen, checkpoint 280 in results/gpu_run/g21;
 #     selection 13.611 (generation 264): its champion walks +0.3 m/s but falls at +0.2 in 3 of
 #     10; 0.75 x A67 + 0.25 x it (results/probes/blend_a67_g21_a0.75.npz) walks 70 of 70
+#   L=520 RUN=g22 bash results/gpu_run/next_chunk.sh    # G22: the loaded stage from random
+#     genomes at the paper's scale (§5.3): G21's flags with loads to 120 % and three unloaded
+#     fast trials at 0.1, 0.2 and 0.3 m/s, from A69's generation-38 champion (session 41: on the
+#     CPU at 2 x 20 with loads to 80 % it carries 54 m at 63 % and takes 96.1 steps at 10 %
+#     noise, but walks +0.1 m/s at 0.168, 68 % fast; the slow fast trial is to hold that)
 # EVAL=1 first runs load.py, velocity.py (10 x 20 s) and noise.py on $D/champion.npz (about 180 s
 # on an H100) and packs them as $OUT/${RUN}_eval.tgz (experiments/gpu_eval.sh); L=0 then skips
 # the chunk. Session 37 chained the tests into a chunk's command without packing them, and lost
@@ -121,6 +126,8 @@ case ${RUN:?set RUN to one of: $RUNS} in
   g20) X="--generations 400 --seed 20 --init results/probes/g19_gen155.npz --mutation 0.1 --mutation-decay 200 --select-trials 20 --select-top 4 --ankle-torque-nm 150 --push-max-n 1000" ;;
   g21) A=${A/--standing-trials 3/--standing-trials 0}
        X="--generations 300 --seed 21 --init results/probes/a67_gen58.npz --mutation 0.05 --mutation-decay 100 --episode-seconds 20 --internal-noise 0.1 --fast-trials 2 --fast-min-speed-m-s 0.25 --fast-speed-m-s 0.3 --select-trials 20 --select-top 4 --ankle-torque-nm 150 --push-max-n 1000" ;;
+  g22) A=${A/--standing-trials 3/--standing-trials 0}
+       X="--generations 300 --seed 22 --init results/probes/a69_gen38.npz --mutation 0.05 --mutation-decay 100 --episode-seconds 20 --internal-noise 0.1 --fast-trials 3 --fast-min-speed-m-s 0.1 --fast-speed-m-s 0.3 --max-load-pct 120 --select-trials 20 --select-top 4 --ankle-torque-nm 150 --push-max-n 1000" ;;
   *) echo "next_chunk.sh: RUN must be one of: $RUNS; got '$RUN'" >&2; exit 2 ;;
 esac
 D=${RUN_DIR:-runs/$RUN}

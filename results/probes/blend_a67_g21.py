@@ -5,17 +5,7 @@ from A67, so the two share a lineage), saved beside this file with G21's metadat
 """
 
 import sys
-from pathlib import Path
 
-from _run import save_genome
+from blend_pair import blend
 
-from tangojax import genome
-
-HERE = Path(__file__).parent
-a, _ = genome.load(str(HERE / "a67_gen58.npz"))
-b, meta = genome.load(str(HERE / "g21_gen264.npz"))
-for alpha in map(float, sys.argv[1:]):
-    out = HERE / f"blend_a67_g21_a{alpha:g}.npz"
-    save_genome(out, alpha * a + (1 - alpha) * b, meta, blend_alpha=alpha,
-                blend_of="a67_gen58.npz, g21_gen264.npz")  # fmt: skip
-    print(f"wrote {out}")
+blend("a67_gen58.npz", "g21_gen264.npz", "a67_g21", map(float, sys.argv[1:]))
