@@ -97,15 +97,10 @@ noise_value = _number(float, lambda v: limits.within(v, *limits.NOISE),
                       f"a fraction in {limits.NOISE_TEXT}")  # fmt: skip
 
 
-def push_max_value(text: str) -> float:
-    """argparse type of --push-max-n: a push cap in limits.PUSH_MAX_N (N)."""
-    try:
-        v = float(text)
-        limits.check_push_max_n(v)
-    except ValueError:
-        msg = f"must be a number in {limits.PUSH_MAX_TEXT}, got {text!r}"
-        raise argparse.ArgumentTypeError(msg) from None
-    return v
+# argparse type of --push-max-n (walk.py & co., tango.py): a push cap in limits.PUSH_MAX_N (N),
+# the range limits.check_push_max_n checks
+push_max_value = _number(float, lambda v: limits.within(v, *limits.PUSH_MAX_N, lo_open=True),
+                         f"a number in {limits.PUSH_MAX_TEXT}")  # fmt: skip
 
 
 def add_push_point_flag(p: argparse.ArgumentParser) -> None:

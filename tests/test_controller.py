@@ -281,8 +281,13 @@ def test_push_cap_flag_and_validator_share_one_range():
 
     lo, hi = limits.PUSH_MAX_N
     assert cli.push_max_value("1000") == 1000.0 and cli.push_max_value(repr(hi)) == hi
-    for bad in (repr(lo), repr(hi + 1), "-5", "inf", "nan", "lots"):
-        with pytest.raises(argparse.ArgumentTypeError, match=r"\(0, 10000\] N"):
+    for bad in (repr(lo), repr(hi + 1), "-5"):
+        with pytest.raises(argparse.ArgumentTypeError, match=r"must be a number in \(0, 10000\] N"):
+            cli.push_max_value(bad)
+        with pytest.raises(ValueError, match=r"\(0, 10000\] N"):
+            limits.check_push_max_n(float(bad))
+    for bad, why in (("inf", "is not finite"), ("nan", "is not finite"), ("lots", "not a number")):
+        with pytest.raises(argparse.ArgumentTypeError, match=why):
             cli.push_max_value(bad)
 
 
