@@ -89,6 +89,11 @@
 #     fast trials at 0.1, 0.2 and 0.3 m/s, from A69's generation-38 champion (session 41: on the
 #     CPU at 2 x 20 with loads to 80 % it carries 54 m at 63 % and takes 96.1 steps at 10 %
 #     noise, but walks +0.1 m/s at 0.168, 68 % fast; the slow fast trial is to hold that)
+#     session 42: 0 -> 300 on an H200, 4.6-5.3 s/gen, checkpoint 300 in results/gpu_run/g22;
+#     selection 11.729 (generation 289): its champion carries 60 m up to 116 % (not 95 %) and
+#     takes 91.6 / 24.1 steps at 10 / 50 % noise, but walks +0.1 m/s at 0.212
+#   L=520 RUN=g23 bash results/gpu_run/next_chunk.sh    # G23: G22 with §5.3's loads to 200 %,
+#     from G22's generation-289 champion
 # EVAL=1 first runs load.py, velocity.py (10 x 20 s) and noise.py on $D/champion.npz (about 180 s
 # on an H100) and packs them as $OUT/${RUN}_eval.tgz (experiments/gpu_eval.sh); L=0 then skips
 # the chunk. Session 37 chained the tests into a chunk's command without packing them, and lost
@@ -102,6 +107,9 @@ A="--islands 2 --pop 50 --standing-trials 3 --max-speed-m-s 0.35 --push-off-dead
 H="--generations 1000 --mutation 0.08 --mutation-prob 0.1 --mutation-decay 100 --select-trials 20 --select-top 4 --init results/probes/climb4.npz --ankle-torque-nm 150"
 # G12-G16: two 15 s heavy trials at 200 %, pushed to 0.25 m/s and scored forward, unloaded units
 H15="$H --max-load-pct 200 --fitness-units unloaded --heavy-trials 2 --heavy-seconds 15 --heavy-direction-score forward --heavy-speed-m-s 0.25"
+A0=${A/--standing-trials 3/--standing-trials 0}  # no unpushed trials (G18 on); tests/test_tango_cli.py checks it took
+N21="--mutation 0.05 --mutation-decay 100 --episode-seconds 20 --internal-noise 0.1"  # G21 on: 20 s trials at 10 % internal noise
+T19="--select-trials 20 --select-top 4 --ankle-torque-nm 150 --push-max-n 1000"  # G19 on: selection on 20 trials, the 150 N·m ankle, the 1000 N push cap
 RUNS=$(grep -oE '^  g[0-9]+\)' "$0" | tr -d ' )' | paste -sd ' ')  # the case labels below, once
 case ${RUN:?set RUN to one of: $RUNS} in
   g1) A="--islands 2 --pop 50 --chunk 10 --checkpoint-every 10 --no-progress --standing-trials 2 --knee-pressure stance --knee-extend-rad-s 1 --max-flight-s 0.05"
@@ -119,15 +127,17 @@ case ${RUN:?set RUN to one of: $RUNS} in
   g15) X="$H15 --seed 15 --init results/champion.npz --push-point hip" ;;
   g16) X="$H15 --seed 16 --init results/probes/g13_gen154.npz --body-min waist_mass_kg=10 --fast-trials 2 --fast-min-speed-m-s 0.2 --fast-speed-m-s 0.3" ;;
   g17) X="--generations 800 --seed 17 --init random --select-trials 20 --select-top 4 --ankle-torque-nm 150" ;;
-  g18) A=${A/--standing-trials 3/--standing-trials 0}  # tests/test_tango_cli.py checks it took
+  g18) A=$A0
        X="--generations 300 --seed 18 --init random --direction-score backward --select-trials 20 --select-top 4 --ankle-torque-nm 150" ;;
-  g19) A=${A/--standing-trials 3/--standing-trials 0}
-       X="--generations 300 --seed 19 --init random --direction-score backward --select-trials 20 --select-top 4 --ankle-torque-nm 150 --push-max-n 1000" ;;
-  g20) X="--generations 400 --seed 20 --init results/probes/g19_gen155.npz --mutation 0.1 --mutation-decay 200 --select-trials 20 --select-top 4 --ankle-torque-nm 150 --push-max-n 1000" ;;
-  g21) A=${A/--standing-trials 3/--standing-trials 0}
-       X="--generations 300 --seed 21 --init results/probes/a67_gen58.npz --mutation 0.05 --mutation-decay 100 --episode-seconds 20 --internal-noise 0.1 --fast-trials 2 --fast-min-speed-m-s 0.25 --fast-speed-m-s 0.3 --select-trials 20 --select-top 4 --ankle-torque-nm 150 --push-max-n 1000" ;;
-  g22) A=${A/--standing-trials 3/--standing-trials 0}
-       X="--generations 300 --seed 22 --init results/probes/a69_gen38.npz --mutation 0.05 --mutation-decay 100 --episode-seconds 20 --internal-noise 0.1 --fast-trials 3 --fast-min-speed-m-s 0.1 --fast-speed-m-s 0.3 --max-load-pct 120 --select-trials 20 --select-top 4 --ankle-torque-nm 150 --push-max-n 1000" ;;
+  g19) A=$A0
+       X="--generations 300 --seed 19 --init random --direction-score backward $T19" ;;
+  g20) X="--generations 400 --seed 20 --init results/probes/g19_gen155.npz --mutation 0.1 --mutation-decay 200 $T19" ;;
+  g21) A=$A0
+       X="--generations 300 --seed 21 --init results/probes/a67_gen58.npz $N21 --fast-trials 2 --fast-min-speed-m-s 0.25 --fast-speed-m-s 0.3 $T19" ;;
+  g22) A=$A0
+       X="--generations 300 --seed 22 --init results/probes/a69_gen38.npz $N21 --fast-trials 3 --fast-min-speed-m-s 0.1 --fast-speed-m-s 0.3 --max-load-pct 120 $T19" ;;
+  g23) A=$A0
+       X="--generations 300 --seed 23 --init results/probes/g22_gen289.npz $N21 --fast-trials 3 --fast-min-speed-m-s 0.1 --fast-speed-m-s 0.3 --max-load-pct 200 $T19" ;;
   *) echo "next_chunk.sh: RUN must be one of: $RUNS; got '$RUN'" >&2; exit 2 ;;
 esac
 D=${RUN_DIR:-runs/$RUN}
