@@ -98,9 +98,8 @@ noise_value = _number(float, lambda v: limits.within(v, *limits.NOISE),
 
 
 # argparse type of --push-max-n (walk.py & co., tango.py): a push cap in limits.PUSH_MAX_N (N),
-# the range limits.check_push_max_n checks
-push_max_value = _number(float, lambda v: limits.within(v, *limits.PUSH_MAX_N, lo_open=True),
-                         f"a number in {limits.PUSH_MAX_TEXT}")  # fmt: skip
+# by the test limits.check_push_max_n makes
+push_max_value = _number(float, limits.push_max_n_ok, f"a number in {limits.PUSH_MAX_TEXT}")
 
 
 def add_push_point_flag(p: argparse.ArgumentParser) -> None:

@@ -32,9 +32,14 @@ PUSH_MAX_N = (0.0, 10000.0)
 PUSH_MAX_TEXT = f"({PUSH_MAX_N[0]:g}, {PUSH_MAX_N[1]:g}] N"  # as flags and errors write it
 
 
+def push_max_n_ok(v: float) -> bool:
+    """Whether `v` is a finite push cap in PUSH_MAX_N's (lo, hi] (N)."""
+    return within(v, *PUSH_MAX_N, lo_open=True)
+
+
 def check_push_max_n(v: float) -> None:
-    """ValueError unless `v` is a finite push cap in PUSH_MAX_N's (lo, hi] (N)."""
-    if not within(v, *PUSH_MAX_N, lo_open=True):
+    """ValueError unless push_max_n_ok(v)."""
+    if not push_max_n_ok(v):
         raise ValueError(f"push_max_n must be in {PUSH_MAX_TEXT}, got {v}")
 
 

@@ -90,8 +90,9 @@
 #     CPU at 2 x 20 with loads to 80 % it carries 54 m at 63 % and takes 96.1 steps at 10 %
 #     noise, but walks +0.1 m/s at 0.168, 68 % fast; the slow fast trial is to hold that)
 #     session 42: 0 -> 300 on an H200, 4.6-5.3 s/gen, checkpoint 300 in results/gpu_run/g22;
-#     selection 11.729 (generation 289): its champion carries 60 m up to 116 % (not 95 %) and
-#     takes 91.6 / 24.1 steps at 10 / 50 % noise, but walks +0.1 m/s at 0.212
+#     selection 11.729 (generation 289): its champion carries load.py's 60 m at every load up
+#     to 84 % and at 105 and 116 % (38 m at 95 %), takes 91.6 / 24.1 steps at 10 / 50 % noise,
+#     but walks +0.1 m/s at 0.212
 #   L=520 RUN=g23 bash results/gpu_run/next_chunk.sh    # G23: G22 with §5.3's loads to 200 %,
 #     from G22's generation-289 champion
 # EVAL=1 first runs load.py, velocity.py (10 x 20 s) and noise.py on $D/champion.npz (about 180 s
@@ -109,6 +110,7 @@ H="--generations 1000 --mutation 0.08 --mutation-prob 0.1 --mutation-decay 100 -
 H15="$H --max-load-pct 200 --fitness-units unloaded --heavy-trials 2 --heavy-seconds 15 --heavy-direction-score forward --heavy-speed-m-s 0.25"
 A0=${A/--standing-trials 3/--standing-trials 0}  # no unpushed trials (G18 on); tests/test_tango_cli.py checks it took
 N21="--mutation 0.05 --mutation-decay 100 --episode-seconds 20 --internal-noise 0.1"  # G21 on: 20 s trials at 10 % internal noise
+F22="--fast-trials 3 --fast-min-speed-m-s 0.1 --fast-speed-m-s 0.3"  # G22 on: three unloaded fast trials at 0.1, 0.2, 0.3 m/s
 T19="--select-trials 20 --select-top 4 --ankle-torque-nm 150 --push-max-n 1000"  # G19 on: selection on 20 trials, the 150 N·m ankle, the 1000 N push cap
 RUNS=$(grep -oE '^  g[0-9]+\)' "$0" | tr -d ' )' | paste -sd ' ')  # the case labels below, once
 case ${RUN:?set RUN to one of: $RUNS} in
@@ -135,9 +137,9 @@ case ${RUN:?set RUN to one of: $RUNS} in
   g21) A=$A0
        X="--generations 300 --seed 21 --init results/probes/a67_gen58.npz $N21 --fast-trials 2 --fast-min-speed-m-s 0.25 --fast-speed-m-s 0.3 $T19" ;;
   g22) A=$A0
-       X="--generations 300 --seed 22 --init results/probes/a69_gen38.npz $N21 --fast-trials 3 --fast-min-speed-m-s 0.1 --fast-speed-m-s 0.3 --max-load-pct 120 $T19" ;;
+       X="--generations 300 --seed 22 --init results/probes/a69_gen38.npz $N21 $F22 --max-load-pct 120 $T19" ;;
   g23) A=$A0
-       X="--generations 300 --seed 23 --init results/probes/g22_gen289.npz $N21 --fast-trials 3 --fast-min-speed-m-s 0.1 --fast-speed-m-s 0.3 --max-load-pct 200 $T19" ;;
+       X="--generations 300 --seed 23 --init results/probes/g22_gen289.npz $N21 $F22 --max-load-pct 200 $T19" ;;
   *) echo "next_chunk.sh: RUN must be one of: $RUNS; got '$RUN'" >&2; exit 2 ;;
 esac
 D=${RUN_DIR:-runs/$RUN}

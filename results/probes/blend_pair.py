@@ -16,18 +16,15 @@ from tangojax import genome
 HERE = Path(__file__).parent
 
 
-def blend(name_a: str, name_b: str, tag: str, alphas) -> list[Path]:
-    """Writes blend_{tag}_a{α}.npz for each α and returns their paths."""
+def blend(name_a: str, name_b: str, tag: str, alphas) -> None:
+    """Writes blend_{tag}_a{α}.npz for each α."""
     a, _ = genome.load(str(HERE / name_a))
     b, meta = genome.load(str(HERE / name_b))
-    outs = []
     for alpha in alphas:
         out = HERE / f"blend_{tag}_a{alpha:g}.npz"
         save_genome(out, alpha * a + (1 - alpha) * b, meta, blend_alpha=alpha,
                     blend_of=f"{name_a}, {name_b}")  # fmt: skip
         print(f"wrote {out}")
-        outs.append(out)
-    return outs
 
 
 if __name__ == "__main__":
