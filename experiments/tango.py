@@ -279,7 +279,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--push-max-n",
         type=push_max_value,  # the range walk.py & co. check too (limits.PUSH_MAX_N)
         default=None,
-        help=f"biped: the push's saturation, {limits.PUSH_MAX_TEXT} (default 250): §5.1 pushes "
+        help=f"biped: the push's saturation, {limits.PUSH_MAX_TEXT} (default "
+        f"{limits.PUSH_MAX_DEFAULT_N:g}): §5.1 pushes "
         "'with just enough force' to reach the target, and a brace held off 250 N (sim.SimConfig; "
         "EVOLUTION.md, session 39)",
     )

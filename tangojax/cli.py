@@ -88,7 +88,7 @@ def add_walk_flags(p: argparse.ArgumentParser) -> None:
     add_push_point_flag(p)
     p.add_argument("--push-max-n", type=push_max_value, default=None,
                    help=f"the push's saturation, {limits.PUSH_MAX_TEXT} (default: as the genome "
-                   "file records, else 250)")  # fmt: skip
+                   f"file records, else {limits.PUSH_MAX_DEFAULT_N:g})")  # fmt: skip
 
 
 # argparse type of tango.py's --internal-noise / --external-noise: e as a fraction in

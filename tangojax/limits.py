@@ -29,6 +29,7 @@ def check_push_point(point: str) -> None:
 # the push's saturation (sim.SimConfig.push_max_n), N: (lo, hi], finite. 250 N held a brace that
 # leaned into the push (EVOLUTION.md, session 38); 10 kN is 25 body weights, past any walk's need
 PUSH_MAX_N = (0.0, 10000.0)
+PUSH_MAX_DEFAULT_N = 250.0  # sim.SimConfig.push_max_n, here so that the jax-free flags can say it
 PUSH_MAX_TEXT = f"({PUSH_MAX_N[0]:g}, {PUSH_MAX_N[1]:g}] N"  # as flags and errors write it
 
 

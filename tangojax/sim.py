@@ -36,7 +36,8 @@ class SimConfig:
     # the measurement (not the error) gives a step-free, overshoot-free push (ζ ≈ 1 at 42 kg).
     push_kp_n_s_m: float = 400.0
     push_ki_n_m: float = 900.0
-    push_max_n: float = 250.0  # saturation of the push force; the integral is clamped likewise
+    # saturation of the push force, N; the integral is clamped likewise
+    push_max_n: float = limits.PUSH_MAX_DEFAULT_N
     # A push cannot pull: F·sign(v_target) ≥ 0 (and no force at all for a 0 m/s target). A
     # two-sided force also brakes a forward fall; evolution learned to lean on it (EVOLUTION.md).
     push_one_sided: bool = True
