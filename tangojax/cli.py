@@ -98,7 +98,7 @@ noise_value = _number(float, lambda v: limits.within(v, *limits.NOISE),
 
 
 # argparse type of --push-max-n (walk.py & co., tango.py): a push cap in limits.PUSH_MAX_N (N),
-# by the test limits.check_push_max_n makes
+# accepted by limits.push_max_n_ok, the one test limits.check_push_max_n makes too
 push_max_value = _number(float, limits.push_max_n_ok, f"a number in {limits.PUSH_MAX_TEXT}")
 
 

@@ -94,7 +94,9 @@
 #     to 84 % and at 105 and 116 % (38 m at 95 %), takes 91.6 / 24.1 steps at 10 / 50 % noise,
 #     but walks +0.1 m/s at 0.212
 #   L=520 RUN=g23 bash results/gpu_run/next_chunk.sh    # G23: G22 with §5.3's loads to 200 %,
-#     from G22's generation-289 champion
+#     from G22's generation-289 champion (session 43: no machine in 13 calls, so not begun;
+#     A73 ran these flags on the CPU at 2 x 20: 100 / 11.6 noise steps, +0.1 m/s at 0.143,
+#     but it falls at 11 % after 147 s of load.py's 240 s walk)
 # EVAL=1 first runs load.py, velocity.py (10 x 20 s) and noise.py on $D/champion.npz (about 180 s
 # on an H100) and packs them as $OUT/${RUN}_eval.tgz (experiments/gpu_eval.sh); L=0 then skips
 # the chunk. Session 37 chained the tests into a chunk's command without packing them, and lost
