@@ -99,7 +99,7 @@ LATER_EVAL_DEFAULTS = {
     "eval.knee_extend_rad_s": 10.0,
     "eval.max_flight_s": float("inf"),
     "eval.push_point": "com",
-    "eval.push_max_n": 250.0,
+    "eval.push_max_n": limits.PUSH_MAX_LEGACY_N,
     "eval.direction_score": "worse",
     "eval.standing_trials": 0,
     "eval.max_load_pct": 0.0,

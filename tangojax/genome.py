@@ -98,8 +98,8 @@ def walk_settings(meta: dict, **overrides) -> dict:
     push_point = overrides.get("push_point") or str(meta.get("eval_push_point", "com"))
     limits.check_push_point(push_point)
     push_max_n = overrides.get("push_max_n")
-    if push_max_n is None:  # genome files from before --push-max-n were pushed with ≤ 250 N
-        push_max_n = meta.get("eval_push_max_n", sim.SimConfig.push_max_n)
+    if push_max_n is None:
+        push_max_n = meta.get("eval_push_max_n", limits.PUSH_MAX_LEGACY_N)
     limits.check_push_max_n(float(push_max_n))
     return {
         "wiring": wiring(meta, **overrides),

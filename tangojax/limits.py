@@ -30,6 +30,9 @@ def check_push_point(point: str) -> None:
 # leaned into the push (EVOLUTION.md, session 38); 10 kN is 25 body weights, past any walk's need
 PUSH_MAX_N = (0.0, 10000.0)
 PUSH_MAX_DEFAULT_N = 250.0  # sim.SimConfig.push_max_n, here so that the jax-free flags can say it
+# the cap every run and genome file from before --push-max-n (session 39) was pushed with: what a
+# file without the setting walks with, whatever the default becomes
+PUSH_MAX_LEGACY_N = 250.0
 PUSH_MAX_TEXT = f"({PUSH_MAX_N[0]:g}, {PUSH_MAX_N[1]:g}] N"  # as flags and errors write it
 
 
