@@ -97,6 +97,9 @@
 #     from G22's generation-289 champion (session 43: no machine in 13 calls, so not begun;
 #     A73 ran these flags on the CPU at 2 x 20: 100 / 11.6 noise steps, +0.1 m/s at 0.143,
 #     but it falls at 11 % after 147 s of load.py's 240 s walk)
+#     session 44: 0 -> 280 on an H200, 4.6-5.0 s/gen, checkpoint 280 in results/gpu_run/g23;
+#     selection 9.900 (generation 125): its champion carries to 74 % and at 95/105 %, falls from
+#     116 %, and takes 65.7 steps at 10 % noise (G22: 91.6); resuming it serves the protocol only
 # EVAL=1 first runs load.py, velocity.py (10 x 20 s) and noise.py on $D/champion.npz (about 180 s
 # on an H100) and packs them as $OUT/${RUN}_eval.tgz (experiments/gpu_eval.sh); L=0 then skips
 # the chunk. Session 37 chained the tests into a chunk's command without packing them, and lost
