@@ -1,0 +1,65 @@
+"""Four lines per genome of #10's three tests, from the JSONs its probes are saved as (session 44;
+sessions 42-44's tables in EVOLUTION.md were read off these files by hand):
+
+    python results/probes/summarise_tests.py g23_gen125 blend_a73_a74_a0.5 a75_gen5
+
+reads results/probes/<name>_velocity_7x10x20s.json (velocity.py --trials 10 --seconds 20),
+<name>_noise_internal_0_10_50.json (noise.py --levels 0,10,50 --kinds internal) and
+<name>_load.json (load.py). A load is carried when every walk at it went at least 98 % of
+load.py's course without a fall; "up to" is the last load of the unbroken run from 0 %, with
+its torque per metre over the unloaded one. jax-free: it only reads JSON.
+"""
+
+import json
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).parent
+
+
+def velocity_cells(d: dict) -> list[str]:
+    """'up/walks (mean |v| m/s)' per push target, in the sweep's order."""
+    return [
+        f"{c['desired_m_s']:+g}: {sum(not w['fell'] for w in c['walks'])}/{len(c['walks'])}"
+        f" ({c['mean_abs_actual_m_s']:.3f})"
+        for c in d["sweep"]
+    ]
+
+
+def carried(row: dict, course_m: float) -> bool:
+    # load.py's covered_distance is "within 2 % of the course", which a walk that went on past
+    # it at more than the push's speed is not; a carry is no fall and at least 98 % of it
+    return all(not w["fell"] and w["distance_m"] >= 0.98 * course_m for w in row["walks"])
+
+
+def load_cells(d: dict) -> str:
+    """The unbroken carry from 0 % with its torque ratio, and the other loads carried."""
+    loads, t0 = d["loads"], d["loads"][0]["torque_over_distance_nms"]
+    run = 0
+    while run < len(loads) and carried(loads[run], d["distance_m"]):
+        run += 1
+    head = (
+        f"up to {loads[run - 1]['load_pct']:.0f} % "
+        f"({loads[run - 1]['torque_over_distance_nms'] / t0:.2f}x)"
+        if run
+        else "none from 0 %"
+    )
+    rest = [f"{r['load_pct']:.0f}" for r in loads[run:] if carried(r, d["distance_m"])]
+    return head + (f"; also {', '.join(rest)} %" if rest else "")
+
+
+def summary(name: str) -> str:
+    v = json.loads((HERE / f"{name}_velocity_7x10x20s.json").read_text())
+    n = json.loads((HERE / f"{name}_noise_internal_0_10_50.json").read_text())["summary"]
+    load = json.loads((HERE / f"{name}_load.json").read_text())
+    steps = " / ".join(f"{n['internal'][k]:.1f}" for k in ("at_0_pct", "at_10_pct", "at_50_pct"))
+    return (
+        f"{name}\n  velocity: {'  '.join(velocity_cells(v))}\n"
+        f"  noise steps 0 / 10 / 50 %: {steps}\n  load.py 60 m: {load_cells(load)}"
+    )
+
+
+if __name__ == "__main__":
+    if len(sys.argv) < 2:
+        sys.exit("usage: summarise_tests.py NAME [NAME ...] (file stems in results/probes)")
+    print("\n".join(summary(a) for a in sys.argv[1:]))
