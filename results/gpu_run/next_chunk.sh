@@ -100,6 +100,15 @@
 #     session 44: 0 -> 280 on an H200, 4.6-5.0 s/gen, checkpoint 280 in results/gpu_run/g23;
 #     selection 9.900 (generation 125): its champion carries to 74 % and at 95/105 %, falls from
 #     116 %, and takes 65.7 steps at 10 % noise (G22: 91.6); resuming it serves the protocol only
+#   L=520 RUN=g24 bash results/gpu_run/next_chunk.sh    # G24: G22's flags with loads to 150 % in
+#     40 s trials, from the 0.5 blend of A73 and A74 (session 44: on the CPU at 2 x 20 the blend
+#     carries load.py's 60 m at every load from 0 to 116 %, A74's 40 s trials fixed A73's late
+#     fall on the unloaded course; from 137 % every walk of every genome fell within 5 m)
+#     session 45: 0 -> 160 on an H100, 9.3-9.5 s/gen, checkpoint 160 in results/gpu_run/g24;
+#     selection 21.141 (generation 137): its champion carries to 84 % and falls at +0.1 m/s, but
+#     member 58 of the generation-160 population carries every load from 0 to 158 % (1.33x)
+#   L=520 RUN=g25 bash results/gpu_run/next_chunk.sh    # G25: G24 with §5.3's loads to 200 %,
+#     from that member (results/probes/g24_pop160_58.npz, session 45)
 # EVAL=1 first runs load.py, velocity.py (10 x 20 s) and noise.py on $D/champion.npz (about 180 s
 # on an H100) and packs them as $OUT/${RUN}_eval.tgz (experiments/gpu_eval.sh); L=0 then skips
 # the chunk. Session 37 chained the tests into a chunk's command without packing them, and lost
@@ -145,6 +154,10 @@ case ${RUN:?set RUN to one of: $RUNS} in
        X="--generations 300 --seed 22 --init results/probes/a69_gen38.npz $N21 $F22 --max-load-pct 120 $T19" ;;
   g23) A=$A0
        X="--generations 300 --seed 23 --init results/probes/g22_gen289.npz $N21 $F22 --max-load-pct 200 $T19" ;;
+  g24) A=$A0
+       X="--generations 200 --seed 24 --init results/probes/blend_a73_a74_a0.5.npz $N21 --episode-seconds 40 $F22 --max-load-pct 150 $T19" ;;
+  g25) A=$A0
+       X="--generations 200 --seed 25 --init results/probes/g24_pop160_58.npz $N21 --episode-seconds 40 $F22 --max-load-pct 200 $T19" ;;
   *) echo "next_chunk.sh: RUN must be one of: $RUNS; got '$RUN'" >&2; exit 2 ;;
 esac
 D=${RUN_DIR:-runs/$RUN}

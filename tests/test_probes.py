@@ -1,0 +1,90 @@
+"""results/probes/summarise_tests.py: the rows of EVOLUTION.md's test tables (sessions 44-45)."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+PROBES = Path(__file__).resolve().parents[1] / "results" / "probes"
+sys.path.insert(0, str(PROBES))
+
+import summarise_tests  # noqa: E402
+
+
+def _load_json(rows, course_m=60.0):
+    """A load.py result: rows of (load %, torque per metre N·s, [(fell, distance m), ...])."""
+    return {
+        "distance_m": course_m,
+        "loads": [
+            {"load_pct": pct, "torque_over_distance_nms": t,
+             "walks": [{"fell": f, "distance_m": d} for f, d in walks]}
+            for pct, t, walks in rows
+        ],
+    }  # fmt: skip
+
+
+def test_a_carry_is_no_fall_and_at_least_98_pct_of_the_course():
+    up = [(False, 61.0), (False, 74.0)]  # went on past the course: still carried
+    assert summarise_tests.carried(_load_json([(0, 1, up)])["loads"][0], 60.0)
+    short = {"walks": [{"fell": False, "distance_m": 58.7}]}  # 97.8 %: not carried
+    assert not summarise_tests.carried(short, 60.0)
+    fell_late = {"walks": [{"fell": True, "distance_m": 60.0}]}
+    assert not summarise_tests.carried(fell_late, 60.0)
+
+
+def test_load_cells_give_the_unbroken_run_from_0_pct_its_ratio_and_the_rest():
+    ok, bad = [(False, 60.0)], [(True, 3.0)]
+    d = _load_json([(0, 100.0, ok), (50, 120.0, ok), (100, 150.0, bad), (150, 160.0, ok)])
+    assert summarise_tests.load_cells(d) == "up to 50 % (1.20x); also 150 %"
+    d = _load_json([(0, 100.0, bad), (50, 120.0, ok)])
+    assert summarise_tests.load_cells(d) == "none from 0 %; also 50 %"
+    d = _load_json([(0, 100.0, ok), (200, 151.0, ok)])  # the paper's Fig. 6 figure
+    assert summarise_tests.load_cells(d) == "up to 200 % (1.51x)"
+
+
+def test_velocity_cells_count_the_walks_that_stayed_up():
+    d = {"sweep": [{"desired_m_s": 0.1, "mean_abs_actual_m_s": 0.2134,
+                    "walks": [{"fell": False}, {"fell": True}, {"fell": False}]}]}  # fmt: skip
+    assert summarise_tests.velocity_cells(d) == ["+0.1: 2/3 (0.213)"]
+
+
+@pytest.mark.parametrize(
+    "name, load, steps",
+    [  # session 44's table (results/EVOLUTION.md), from the committed JSONs
+        ("blend_a73_a74_a0.5", "up to 116 % (1.34x)", "100.0 / 90.1 / 22.9"),
+        ("g22_gen289", "up to 84 % (1.18x); also 105, 116 %", "100.0 / 91.6 / 24.1"),
+    ],
+)
+def test_the_committed_rows(name, load, steps):
+    out = subprocess.run([sys.executable, str(PROBES / "summarise_tests.py"), name],
+                         capture_output=True, text=True, check=True).stdout  # fmt: skip
+    assert f"load.py 60 m: {load}\n" in out + "\n", out
+    assert f"noise steps 0 / 10 / 50 %: {steps}" in out, out
+
+
+def test_no_name_is_a_usage_line_and_exit_1():
+    p = subprocess.run([sys.executable, str(PROBES / "summarise_tests.py")],
+                       capture_output=True, text=True)  # fmt: skip
+    assert p.returncode == 1 and p.stderr.startswith("usage: summarise_tests.py NAME"), p.stderr
+
+
+def test_save_members_writes_the_population_members_with_their_run_and_refuses_a_bad_index(
+    tmp_path,
+):
+    import numpy as np
+    from _run import latest_population
+    from save_members import save_members
+
+    from tangojax import genome
+
+    run = PROBES.parents[0] / "gpu_run" / "g24"  # its committed checkpoint 160 (session 45)
+    gen, pop, _, meta = latest_population(run)
+    (out,) = save_members(run, "m", [58], tmp_path)
+    genes, saved = genome.load(str(out))
+    np.testing.assert_array_equal(genes, pop[58])
+    assert saved["screened_from"] == f"{run} generation {gen} #58"
+    assert saved["eval_max_load_pct"] == meta["eval_max_load_pct"] == 150.0  # the run's settings
+    with pytest.raises(SystemExit, match=r"INDEX must be in \[0, 100\)"):
+        save_members(run, "m", [100], tmp_path)
+    assert list(tmp_path.iterdir()) == [out]  # nothing written for the bad index
