@@ -63,10 +63,30 @@ def test_the_committed_rows(name, load, steps):
     assert f"noise steps 0 / 10 / 50 %: {steps}" in out, out
 
 
+def test_rates_count_each_walk_at_each_load():
+    d = _load_json([(0.0, 100.0, [(False, 60.0), (True, 59.9)]),
+                    (100.0, 130.0, [(False, 58.7), (False, 58.9)]),  # 58.7 < 98 % of 60 m
+                    (200.0, 150.0, [(False, 61.0), (False, 75.0)])])  # fmt: skip
+    assert summarise_tests.rate_cells(d) == "0:1/2 100:1/2 200:2/2\n  carried 4 of 6 walks"
+
+
+def test_the_committed_rates():
+    # session 46's table: climb58 over load.py's course with --trials 3 --seed 1
+    out = subprocess.run([sys.executable, str(PROBES / "summarise_tests.py"), "--rates",
+                          "climb58_load_seed1_3trials"],
+                         capture_output=True, text=True, check=True).stdout  # fmt: skip
+    assert "126:3/3 137:0/3 147:1/3 158:1/3 168:2/3 179:3/3 189:1/3 200:0/3" in out, out
+    assert "carried 46 of 60 walks" in out, out
+    p = subprocess.run([sys.executable, str(PROBES / "summarise_tests.py"), "--rates"],
+                       capture_output=True, text=True)  # fmt: skip
+    assert p.returncode == 1 and p.stderr.startswith("usage:"), p.stderr
+
+
 def test_no_name_is_a_usage_line_and_exit_1():
     p = subprocess.run([sys.executable, str(PROBES / "summarise_tests.py")],
                        capture_output=True, text=True)  # fmt: skip
-    assert p.returncode == 1 and p.stderr.startswith("usage: summarise_tests.py NAME"), p.stderr
+    usage = "usage: summarise_tests.py [--rates] NAME"
+    assert p.returncode == 1 and p.stderr.startswith(usage), p.stderr
 
 
 def test_save_members_writes_the_population_members_with_their_run_and_refuses_a_bad_index(

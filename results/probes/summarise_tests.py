@@ -2,12 +2,15 @@
 sessions 42-44's tables in EVOLUTION.md were read off these files by hand):
 
     python results/probes/summarise_tests.py g23_gen125 blend_a73_a74_a0.5 a75_gen5
+    python results/probes/summarise_tests.py --rates climb58_load_seed1_3trials  # session 46
 
 reads results/probes/<name>_velocity_7x10x20s.json (velocity.py --trials 10 --seconds 20),
 <name>_noise_internal_0_10_50.json (noise.py --levels 0,10,50 --kinds internal) and
 <name>_load.json (load.py). A load is carried when every walk at it went at least 98 % of
 load.py's course without a fall; "up to" is the last load of the unbroken run from 0 %, with
-its torque per metre over the unloaded one. jax-free: it only reads JSON.
+its torque per metre over the unloaded one. With --rates it reads results/probes/<name>.json,
+a load.py result with --trials K, and prints how many of the K walks carried each load.
+jax-free: it only reads JSON.
 """
 
 import json
@@ -48,6 +51,14 @@ def load_cells(d: dict) -> str:
     return head + (f"; also {', '.join(rest)} %" if rest else "")
 
 
+def rate_cells(d: dict) -> str:
+    """'load %: carried/walks' per load, then the totals, for load.py with --trials K."""
+    rows = [(r["load_pct"], sum(carried({"walks": [w]}, d["distance_m"]) for w in r["walks"]),
+             len(r["walks"])) for r in d["loads"]]  # fmt: skip
+    cells = " ".join(f"{pct:.0f}:{k}/{n}" for pct, k, n in rows)
+    return f"{cells}\n  carried {sum(k for _, k, _ in rows)} of {sum(n for _, _, n in rows)} walks"
+
+
 def summary(name: str) -> str:
     v = json.loads((HERE / f"{name}_velocity_7x10x20s.json").read_text())
     n = json.loads((HERE / f"{name}_noise_internal_0_10_50.json").read_text())["summary"]
@@ -60,6 +71,14 @@ def summary(name: str) -> str:
 
 
 if __name__ == "__main__":
-    if len(sys.argv) < 2:
-        sys.exit("usage: summarise_tests.py NAME [NAME ...] (file stems in results/probes)")
-    print("\n".join(summary(a) for a in sys.argv[1:]))
+    rates = sys.argv[1:2] == ["--rates"]
+    names = sys.argv[1 + rates :]
+    if not names:
+        sys.exit(
+            "usage: summarise_tests.py [--rates] NAME [NAME ...] (file stems in results/probes)"
+        )
+    if rates:
+        print("\n".join(f"{a}\n  {rate_cells(json.loads((HERE / f'{a}.json').read_text()))}"
+                        for a in names))  # fmt: skip
+    else:
+        print("\n".join(summary(a) for a in names))
