@@ -1,4 +1,5 @@
-"""results/probes/summarise_tests.py: the rows of EVOLUTION.md's test tables (sessions 44-45)."""
+"""results/probes: summarise_tests.py's rows and carry rates of EVOLUTION.md's test tables
+(sessions 44-46), and save_members.py (session 45)."""
 
 import subprocess
 import sys

@@ -29,10 +29,15 @@ def velocity_cells(d: dict) -> list[str]:
     ]
 
 
-def carried(row: dict, course_m: float) -> bool:
+def walk_carried(walk: dict, course_m: float) -> bool:
     # load.py's covered_distance is "within 2 % of the course", which a walk that went on past
     # it at more than the push's speed is not; a carry is no fall and at least 98 % of it
-    return all(not w["fell"] and w["distance_m"] >= 0.98 * course_m for w in row["walks"])
+    return not walk["fell"] and walk["distance_m"] >= 0.98 * course_m
+
+
+def carried(row: dict, course_m: float) -> bool:
+    """Every walk at this load carried it."""
+    return all(walk_carried(w, course_m) for w in row["walks"])
 
 
 def load_cells(d: dict) -> str:
@@ -53,7 +58,7 @@ def load_cells(d: dict) -> str:
 
 def rate_cells(d: dict) -> str:
     """'load %: carried/walks' per load, then the totals, for load.py with --trials K."""
-    rows = [(r["load_pct"], sum(carried({"walks": [w]}, d["distance_m"]) for w in r["walks"]),
+    rows = [(r["load_pct"], sum(walk_carried(w, d["distance_m"]) for w in r["walks"]),
              len(r["walks"])) for r in d["loads"]]  # fmt: skip
     cells = " ".join(f"{pct:.0f}:{k}/{n}" for pct, k, n in rows)
     return f"{cells}\n  carried {sum(k for _, k, _ in rows)} of {sum(n for _, _, n in rows)} walks"
