@@ -109,6 +109,9 @@
 #     member 58 of the generation-160 population carries every load from 0 to 158 % (1.33x)
 #   L=520 RUN=g25 bash results/gpu_run/next_chunk.sh    # G25: G24 with §5.3's loads to 200 %,
 #     from that member (results/probes/g24_pop160_58.npz, session 45)
+#     session 47: 0 -> 150 on an H200, 9.8-11.0 s/gen, checkpoint 150 in results/gpu_run/g25;
+#     selection 18.551 (generation 22): its champion walks 70 of 70 and takes 93.8 / 14.8 steps
+#     at 10 / 50 % noise, but carries only to 63 %; 1 of its last 100 carries 168 %, none 200 %
 # EVAL=1 first runs load.py, velocity.py (10 x 20 s) and noise.py on $D/champion.npz (about 180 s
 # on an H100) and packs them as $OUT/${RUN}_eval.tgz (experiments/gpu_eval.sh); L=0 then skips
 # the chunk. Session 37 chained the tests into a chunk's command without packing them, and lost
