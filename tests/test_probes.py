@@ -109,3 +109,61 @@ def test_save_members_writes_the_population_members_with_their_run_and_refuses_a
     with pytest.raises(SystemExit, match=r"INDEX must be in \[0, 100\)"):
         save_members(run, "m", [100], tmp_path)
     assert list(tmp_path.iterdir()) == [out]  # nothing written for the bad index
+
+
+# A stand-in for python: writes the JSON the named experiment writes, holding its own argv.
+FAKE_PYTHON = """#!/usr/bin/env python3
+import json, pathlib, sys
+args = sys.argv[2:]
+out = pathlib.Path(args[args.index("--out") + 1])
+script = pathlib.Path(sys.argv[1]).stem
+if "--genome" in args and "broken" in args[args.index("--genome") + 1] and script == "noise":
+    sys.exit("noise.py: a failure")
+(out / f"{script}.json").write_text(json.dumps({"script": script, "argv": args}))
+"""
+
+
+def _run_tests(tmp_path, *args):
+    fake = tmp_path / "python"
+    fake.write_text(FAKE_PYTHON)
+    fake.chmod(0o755)
+    probes, runs = tmp_path / "probes", tmp_path / "runs"
+    probes.mkdir(exist_ok=True)
+    env = {"PATH": "/usr/bin:/bin", "PYTHON": str(fake), "PROBES_DIR": str(probes),
+           "RUNS_DIR": str(runs)}  # fmt: skip
+    p = subprocess.run(["bash", str(PROBES / "run_tests.sh"), *args], env=env,
+                       capture_output=True, text=True, timeout=60)  # fmt: skip
+    return p, probes
+
+
+def test_run_tests_writes_each_json_under_the_name_summarise_tests_reads(tmp_path):
+    import json
+
+    (tmp_path / "probes").mkdir()
+    (tmp_path / "probes" / "g.npz").write_bytes(b"genes")
+    p, probes = _run_tests(tmp_path, "g")
+    assert p.returncode == 0, p.stderr
+    written = {f.name: json.loads(f.read_text()) for f in probes.glob("g_*.json")}
+    assert set(written) == {f"g_{s}.json" for s in summarise_tests.SUFFIX.values()}
+    load, vel = written["g_load.json"], written["g_velocity_7x10x20s.json"]
+    noise, load3 = written["g_noise_internal_0_10_50.json"], written["g_load_seed1_3trials.json"]
+    assert load["script"] == load3["script"] == "load" and "--trials" not in load["argv"]
+    assert load3["argv"][2:6] == ["--trials", "3", "--seed", "1"]
+    assert vel["argv"][2:6] == ["--trials", "10", "--seconds", "20"]
+    assert "--velocities=-0.3,-0.2,-0.1,0,0.1,0.2,0.3" in vel["argv"]  # 7 targets x 10 x 20 s
+    assert noise["argv"][2:6] == ["--levels", "0,10,50", "--kinds", "internal"]
+    assert all(d["argv"][:2] == ["--genome", str(probes / "g.npz")] for d in written.values())
+
+
+def test_run_tests_reports_a_failing_test_runs_the_rest_and_refuses_bad_input(tmp_path):
+    (tmp_path / "probes").mkdir()
+    (tmp_path / "probes" / "broken.npz").write_bytes(b"genes")
+    p, probes = _run_tests(tmp_path, "broken", "noise", "load")
+    assert p.returncode == 1 and "broken noise: FAILED" in p.stderr, p.stderr
+    assert "noise.py: a failure" in p.stderr  # the log's tail
+    assert sorted(f.name for f in probes.glob("*.json")) == ["broken_load.json"]
+    for args, said in [((), "usage:"), (("missing",), "NAME: no "), (("g.npz",), "file stem"),
+                       (("broken", "walk"), "TEST must be")]:  # fmt: skip
+        p, _ = _run_tests(tmp_path, *args)
+        assert p.returncode == 2 and said in p.stderr, (args, p.stderr)
+    assert sorted(f.name for f in probes.glob("*.json")) == ["broken_load.json"]  # nothing new

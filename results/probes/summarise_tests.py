@@ -3,6 +3,7 @@ sessions 42-44's tables in EVOLUTION.md were read off these files by hand):
 
     python results/probes/summarise_tests.py g23_gen125 blend_a73_a74_a0.5 a75_gen5
     python results/probes/summarise_tests.py --rates climb58_load_seed1_3trials  # session 46
+    bash results/probes/run_tests.sh NAME  # writes the four JSONs this reads (session 47)
 
 reads results/probes/<name>_velocity_7x10x20s.json (velocity.py --trials 10 --seconds 20),
 <name>_noise_internal_0_10_50.json (noise.py --levels 0,10,50 --kinds internal) and
@@ -18,6 +19,10 @@ import sys
 from pathlib import Path
 
 HERE = Path(__file__).parent
+# each test's JSON is <name>_<suffix>.json; run_tests.sh writes them (tests/test_probes.py checks
+# that its names are these)
+SUFFIX = {"load": "load", "velocity": "velocity_7x10x20s", "noise": "noise_internal_0_10_50",
+          "load3": "load_seed1_3trials"}  # fmt: skip
 
 
 def velocity_cells(d: dict) -> list[str]:
@@ -65,9 +70,9 @@ def rate_cells(d: dict) -> str:
 
 
 def summary(name: str) -> str:
-    v = json.loads((HERE / f"{name}_velocity_7x10x20s.json").read_text())
-    n = json.loads((HERE / f"{name}_noise_internal_0_10_50.json").read_text())["summary"]
-    load = json.loads((HERE / f"{name}_load.json").read_text())
+    v, n, load = (json.loads((HERE / f"{name}_{SUFFIX[t]}.json").read_text())
+                  for t in ("velocity", "noise", "load"))  # fmt: skip
+    n = n["summary"]
     steps = " / ".join(f"{n['internal'][k]:.1f}" for k in ("at_0_pct", "at_10_pct", "at_50_pct"))
     return (
         f"{name}\n  velocity: {'  '.join(velocity_cells(v))}\n"
