@@ -1,6 +1,7 @@
 """results/probes: summarise_tests.py's rows and carry rates of EVOLUTION.md's test tables
-(sessions 44-46), and save_members.py (session 45)."""
+(sessions 44-46), save_members.py (session 45) and run_tests.sh (session 47)."""
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -111,9 +112,9 @@ def test_save_members_writes_the_population_members_with_their_run_and_refuses_a
     assert list(tmp_path.iterdir()) == [out]  # nothing written for the bad index
 
 
-# A stand-in for python: writes the JSON the named experiment writes, holding its own argv.
-FAKE_PYTHON = """#!/usr/bin/env python3
-import json, pathlib, sys
+# A stand-in for python: writes the JSON the named experiment writes, holding its own argv. Run
+# by this interpreter (its shebang is set below), not whichever python3 PATH would find.
+FAKE_PYTHON = """import json, pathlib, sys
 args = sys.argv[2:]
 out = pathlib.Path(args[args.index("--out") + 1])
 script = pathlib.Path(sys.argv[1]).stem
@@ -125,11 +126,11 @@ if "--genome" in args and "broken" in args[args.index("--genome") + 1] and scrip
 
 def _run_tests(tmp_path, *args):
     fake = tmp_path / "python"
-    fake.write_text(FAKE_PYTHON)
+    fake.write_text(f"#!{sys.executable}\n{FAKE_PYTHON}")
     fake.chmod(0o755)
     probes, runs = tmp_path / "probes", tmp_path / "runs"
     probes.mkdir(exist_ok=True)
-    env = {"PATH": "/usr/bin:/bin", "PYTHON": str(fake), "PROBES_DIR": str(probes),
+    env = {"PATH": os.defpath, "PYTHON": str(fake), "PROBES_DIR": str(probes),
            "RUNS_DIR": str(runs)}  # fmt: skip
     p = subprocess.run(["bash", str(PROBES / "run_tests.sh"), *args], env=env,
                        capture_output=True, text=True, timeout=60)  # fmt: skip
