@@ -112,6 +112,9 @@
 #     session 47: 0 -> 150 on an H200, 9.8-11.0 s/gen, checkpoint 150 in results/gpu_run/g25;
 #     selection 18.551 (generation 22): its champion walks 70 of 70 and takes 93.8 / 14.8 steps
 #     at 10 / 50 % noise, but carries only to 63 %; 1 of its last 100 carries 168 %, none 200 %
+#   L=520 RUN=g26 bash results/gpu_run/next_chunk.sh    # G26: G25 with --heavy-trials 2 (2 of the
+#     10 pushed trials carry exactly 200 %), from climb58 (session 48: A78 ran these flags on the
+#     CPU at 2 x 20 for 15 generations and lost climb58's carries from 158 %; this is its paper scale)
 # EVAL=1 first runs load.py, velocity.py (10 x 20 s) and noise.py on $D/champion.npz (about 180 s
 # on an H100) and packs them as $OUT/${RUN}_eval.tgz (experiments/gpu_eval.sh); L=0 then skips
 # the chunk. Session 37 chained the tests into a chunk's command without packing them, and lost
@@ -161,6 +164,8 @@ case ${RUN:?set RUN to one of: $RUNS} in
        X="--generations 200 --seed 24 --init results/probes/blend_a73_a74_a0.5.npz $N21 --episode-seconds 40 $F22 --max-load-pct 150 $T19" ;;
   g25) A=$A0
        X="--generations 200 --seed 25 --init results/probes/g24_pop160_58.npz $N21 --episode-seconds 40 $F22 --max-load-pct 200 $T19" ;;
+  g26) A=$A0
+       X="--generations 200 --seed 26 --init results/probes/climb58.npz $N21 --episode-seconds 40 $F22 --max-load-pct 200 --heavy-trials 2 $T19" ;;
   *) echo "next_chunk.sh: RUN must be one of: $RUNS; got '$RUN'" >&2; exit 2 ;;
 esac
 D=${RUN_DIR:-runs/$RUN}
