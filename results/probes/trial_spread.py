@@ -1,0 +1,79 @@
+"""Session 48 probe: do a run's heavy trials rank its population? Every --every-th member of the
+run's latest population walks the run's fixed selection trials (one batched call), and each trial
+is reported by its load: how many members stay up the whole trial, and how far apart the members'
+scores lie (the spread that selection can rank on).
+
+    python results/probes/trial_spread.py runs/g25 --every 2 \
+        --out results/probes/trial_spread_g25.json  # 50 members, ~10 min on the 2-core CPU
+
+Per load band (% of each member's unloaded body mass) it prints the member-trials, the share
+that stayed up for the trial's full length in both directions, the mean seconds up, and the
+members' score spread: the mean over the band's trials of the across-member standard deviation
+of equation (2) (both walks combined as the run combines them, tangojax.fitness.trial_scores).
+It also gives the correlation over members between their mean score in the band and their
+selection score, i.e. how much the band decides the ranking. The fast (unloaded) trials are
+a band of their own.
+"""
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+from _run import latest_population, selection_walks
+
+from tangojax import fitness, trials
+
+p = argparse.ArgumentParser()
+p.add_argument("run")
+p.add_argument("--every", type=int, default=1, help="walk every N-th member (default 1: all)")
+p.add_argument("--bands", type=float, nargs="+", default=[0, 50, 100, 150, 200.01],
+               help="load band edges in %% of the unloaded body mass")  # fmt: skip
+p.add_argument("--out", default="")
+a = p.parse_args()
+if a.every < 1:
+    sys.exit("trial_spread.py: --every must be >= 1")
+if len(a.bands) < 2 or any(hi <= lo for lo, hi in zip(a.bands[:-1], a.bands[1:], strict=True)):
+    sys.exit(f"trial_spread.py: --bands must be at least two rising edges, got {a.bands}")
+run = Path(a.run)
+gen, pop, _, _ = latest_population(run)
+genes = pop[:: a.every]
+cfg, key, score, res, wall = selection_walks(run, genes)
+n = len(genes)
+per_trial = np.asarray(fitness.trial_scores(res, cfg))  # (n, trials)
+t = np.asarray(res.seconds_walked)  # (n, trials, 2) s
+bad = np.asarray(res.fell) | np.asarray(res.diverged)
+unloaded_kg = np.asarray(res.body_mass_kg - res.load_kg)
+load_pct = np.asarray(res.load_kg)[..., 0] / unloaded_kg[..., 0] * 100.0  # (n, trials)
+fast = np.asarray(trials.fast_trials_mask(cfg)) if cfg.fast_trials else np.zeros(cfg.trials, bool)
+up_full = (~bad).all(axis=-1)  # (n, trials): up to the trial's end both ways
+print(f"{run} generation {gen}: {n} members x {cfg.trials} selection trials "
+      f"({cfg.fast_trials} fast), {wall:.0f} s")  # fmt: skip
+print("band            trials  member-trials  up full  mean t s  score sd  corr(band, score)")
+rows = []
+bands = [("fast", fast)] + [
+    (f"{lo:.0f}-{hi:.0f} %", ~fast & (load_pct[0] >= lo) & (load_pct[0] < hi))
+    for lo, hi in zip(a.bands[:-1], a.bands[1:], strict=True)
+]
+for name, cols in bands:
+    if not cols.any():
+        continue
+    band_score = per_trial[:, cols].mean(axis=1)
+    corr = float(np.corrcoef(band_score, score)[0, 1]) if band_score.std() > 0 else float("nan")
+    row = {"band": name, "trials": int(cols.sum()), "member_trials": int(n * cols.sum()),
+           "up_full_share": float(up_full[:, cols].mean()),
+           "mean_seconds_up": float(t[:, cols].min(axis=-1).mean()),
+           "score_sd": float(per_trial[:, cols].std(axis=0).mean()),
+           "score_mean": float(per_trial[:, cols].mean()),
+           "corr_with_selection_score": corr}  # fmt: skip
+    rows.append(row)
+    print(f"{name:14s}  {row['trials']:6d}  {row['member_trials']:13d}  "
+          f"{row['up_full_share']:7.2f}  {row['mean_seconds_up']:8.1f}  "
+          f"{row['score_sd']:8.2f}  {corr:17.2f}")  # fmt: skip
+if a.out:
+    Path(a.out).write_text(json.dumps({
+        "command": "python results/probes/trial_spread.py " + " ".join(sys.argv[1:]),
+        "generation": gen, "members": n, "wall_s": wall,
+        "trial_load_pct_member0": load_pct[0].round(1).tolist(),
+        "selection_score": np.asarray(score).tolist(), "bands": rows}, indent=1))  # fmt: skip
