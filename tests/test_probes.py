@@ -1,6 +1,7 @@
 """results/probes: summarise_tests.py's rows and carry rates of EVOLUTION.md's test tables
 (sessions 44-46), save_members.py (session 45) and run_tests.sh (session 47)."""
 
+import json
 import os
 import subprocess
 import sys
@@ -63,6 +64,18 @@ def test_the_committed_rows(name, load, steps):
                          capture_output=True, text=True, check=True).stdout  # fmt: skip
     assert f"load.py 60 m: {load}\n" in out + "\n", out
     assert f"noise steps 0 / 10 / 50 %: {steps}" in out, out
+
+
+def test_a_missing_test_says_not_run_and_an_unknown_name_is_one_line_exit_1(tmp_path, monkeypatch):
+    monkeypatch.setattr(summarise_tests, "HERE", tmp_path)
+    load = _load_json([(0.0, 100.0, [(False, 60.0)]), (100.0, 120.0, [(True, 12.0)])])
+    (tmp_path / "x_load.json").write_text(json.dumps(load))
+    out = summarise_tests.summary("x")
+    assert "velocity: not run (no x_velocity_7x10x20s.json)" in out, out
+    assert "noise steps 0 / 10 / 50 %: not run (no x_noise_internal_0_10_50.json)" in out, out
+    assert out.endswith("load.py 60 m: up to 0 % (1.00x)"), out
+    with pytest.raises(SystemExit, match="NAME: no y_<test>.json"):
+        summarise_tests.summary("y")
 
 
 def test_rates_count_each_walk_at_each_load():

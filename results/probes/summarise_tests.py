@@ -70,13 +70,24 @@ def rate_cells(d: dict) -> str:
 
 
 def summary(name: str) -> str:
-    v, n, load = (json.loads((HERE / f"{name}_{SUFFIX[t]}.json").read_text())
-                  for t in ("velocity", "noise", "load"))  # fmt: skip
-    n = n["summary"]
-    steps = " / ".join(f"{n['internal'][k]:.1f}" for k in ("at_0_pct", "at_10_pct", "at_50_pct"))
+    """The genome's lines; a test whose JSON is missing (not run yet, or it failed) says so, and
+    a name with none of the three JSONs is an error (a typo, most likely)."""
+    paths = {t: HERE / f"{name}_{SUFFIX[t]}.json" for t in ("velocity", "noise", "load")}
+    if not any(p.exists() for p in paths.values()):
+        sys.exit(f"summarise_tests.py: NAME: no {name}_<test>.json in {HERE} "
+                 f"(run_tests.sh {name} writes them)")  # fmt: skip
+    d = {t: json.loads(p.read_text()) if p.exists() else None for t, p in paths.items()}
+    lines = {t: f"not run (no {p.name})" for t, p in paths.items() if d[t] is None}
+    if d["velocity"] is not None:
+        lines["velocity"] = "  ".join(velocity_cells(d["velocity"]))
+    if d["noise"] is not None:
+        n = d["noise"]["summary"]["internal"]
+        lines["noise"] = " / ".join(f"{n[k]:.1f}" for k in ("at_0_pct", "at_10_pct", "at_50_pct"))
+    if d["load"] is not None:
+        lines["load"] = load_cells(d["load"])
     return (
-        f"{name}\n  velocity: {'  '.join(velocity_cells(v))}\n"
-        f"  noise steps 0 / 10 / 50 %: {steps}\n  load.py 60 m: {load_cells(load)}"
+        f"{name}\n  velocity: {lines['velocity']}\n"
+        f"  noise steps 0 / 10 / 50 %: {lines['noise']}\n  load.py 60 m: {lines['load']}"
     )
 
 
