@@ -115,6 +115,14 @@
 #   L=520 RUN=g26 bash results/gpu_run/next_chunk.sh    # G26: G25 with --heavy-trials 2 (2 of the
 #     10 pushed trials carry exactly 200 %), from climb58 (session 48: A78 ran these flags on the
 #     CPU at 2 x 20 for 15 generations and lost climb58's carries from 158 %; this is its paper scale)
+#     session 48: 0 -> 100 on an H100, 9.3-10.1 s/gen, checkpoint 100 in results/gpu_run/g26;
+#     selection 16.738 (generation 85); 0 of its last 100 carry 200 %, 1 carries 168 %: its heavy
+#     trials take the worse of two directions, and every member falls backward under 200 % within
+#     2.2 s (results/probes/g26_select_by_trial.txt), so they rank no one (trial_spread_g26.json)
+#   L=520 RUN=g27 bash results/gpu_run/next_chunk.sh    # G27: G26 with the heavy trials walked as
+#     Fig. 6 walks them, forward at 0.25 m/s (--heavy-direction-score forward --heavy-speed-m-s
+#     0.25, G10-G12's; session 48: climb58 carries 200 % forward for 40 s in 1 of its 4 heavy
+#     selection trials, and the worse of two scores it 1.0; A79 runs these flags on the CPU)
 # EVAL=1 first runs load.py, velocity.py (10 x 20 s) and noise.py on $D/champion.npz (about 180 s
 # on an H100) and packs them as $OUT/${RUN}_eval.tgz (experiments/gpu_eval.sh); L=0 then skips
 # the chunk. Session 37 chained the tests into a chunk's command without packing them, and lost
@@ -166,6 +174,8 @@ case ${RUN:?set RUN to one of: $RUNS} in
        X="--generations 200 --seed 25 --init results/probes/g24_pop160_58.npz $N21 --episode-seconds 40 $F22 --max-load-pct 200 $T19" ;;
   g26) A=$A0
        X="--generations 200 --seed 26 --init results/probes/climb58.npz $N21 --episode-seconds 40 $F22 --max-load-pct 200 --heavy-trials 2 $T19" ;;
+  g27) A=$A0
+       X="--generations 200 --seed 27 --init results/probes/climb58.npz $N21 --episode-seconds 40 $F22 --max-load-pct 200 --heavy-trials 2 --heavy-direction-score forward --heavy-speed-m-s 0.25 $T19" ;;
   *) echo "next_chunk.sh: RUN must be one of: $RUNS; got '$RUN'" >&2; exit 2 ;;
 esac
 D=${RUN_DIR:-runs/$RUN}

@@ -11,8 +11,10 @@ that stayed up for the trial's full length in both directions, the mean seconds 
 members' score spread: the mean over the band's trials of the across-member standard deviation
 of equation (2) (both walks combined as the run combines them, tangojax.fitness.trial_scores).
 It also gives the correlation over members between their mean score in the band and their
-selection score, i.e. how much the band decides the ranking. The fast (unloaded) trials are
-a band of their own.
+selection score, i.e. how much the band decides the ranking. The fast (unloaded) trials and
+the heavy ones (--heavy-trials, scored by --heavy-direction-score) are bands of their own; the
+seconds up are given for the worse walk and for each direction (session 48's first runs on G25
+and G26, which have no heavy band or score both walks by the worse, gave only the worse).
 """
 
 import argparse
@@ -46,14 +48,17 @@ t = np.asarray(res.seconds_walked)  # (n, trials, 2) s
 bad = np.asarray(res.fell) | np.asarray(res.diverged)
 unloaded_kg = np.asarray(res.body_mass_kg - res.load_kg)
 load_pct = np.asarray(res.load_kg)[..., 0] / unloaded_kg[..., 0] * 100.0  # (n, trials)
-fast = np.asarray(trials.fast_trials_mask(cfg)) if cfg.fast_trials else np.zeros(cfg.trials, bool)
+none = np.zeros(cfg.trials, bool)
+fast = np.asarray(trials.fast_trials_mask(cfg)) if cfg.fast_trials else none
+heavy = np.asarray(trials.heavy_trials_mask(cfg)) if cfg.heavy_trials else none
 up_full = (~bad).all(axis=-1)  # (n, trials): up to the trial's end both ways
 print(f"{run} generation {gen}: {n} members x {cfg.trials} selection trials "
-      f"({cfg.fast_trials} fast), {wall:.0f} s")  # fmt: skip
-print("band            trials  member-trials  up full  mean t s  score sd  corr(band, score)")
+      f"({int(fast.sum())} fast, {int(heavy.sum())} heavy, scored "
+      f"{cfg.heavy_direction_score or cfg.direction_score}), {wall:.0f} s")  # fmt: skip
+print("band            trials  member-trials  up full  mean t s (worse fwd bwd)  score sd  corr")
 rows = []
-bands = [("fast", fast)] + [
-    (f"{lo:.0f}-{hi:.0f} %", ~fast & (load_pct[0] >= lo) & (load_pct[0] < hi))
+bands = [("fast", fast), ("heavy", heavy)] + [
+    (f"{lo:.0f}-{hi:.0f} %", ~fast & ~heavy & (load_pct[0] >= lo) & (load_pct[0] < hi))
     for lo, hi in zip(a.bands[:-1], a.bands[1:], strict=True)
 ]
 for name, cols in bands:
@@ -63,14 +68,17 @@ for name, cols in bands:
     corr = float(np.corrcoef(band_score, score)[0, 1]) if band_score.std() > 0 else float("nan")
     row = {"band": name, "trials": int(cols.sum()), "member_trials": int(n * cols.sum()),
            "up_full_share": float(up_full[:, cols].mean()),
-           "mean_seconds_up": float(t[:, cols].min(axis=-1).mean()),
+           "mean_seconds_up": float(t[:, cols].min(axis=-1).mean()),  # the worse walk
+           "mean_seconds_up_forward": float(t[:, cols, 0].mean()),
+           "mean_seconds_up_backward": float(t[:, cols, 1].mean()),
            "score_sd": float(per_trial[:, cols].std(axis=0).mean()),
            "score_mean": float(per_trial[:, cols].mean()),
            "corr_with_selection_score": corr}  # fmt: skip
     rows.append(row)
     print(f"{name:14s}  {row['trials']:6d}  {row['member_trials']:13d}  "
-          f"{row['up_full_share']:7.2f}  {row['mean_seconds_up']:8.1f}  "
-          f"{row['score_sd']:8.2f}  {corr:17.2f}")  # fmt: skip
+          f"{row['up_full_share']:7.2f}  {row['mean_seconds_up']:8.1f} "
+          f"{row['mean_seconds_up_forward']:5.1f} {row['mean_seconds_up_backward']:5.1f}  "
+          f"            {row['score_sd']:8.2f}  {corr:5.2f}")  # fmt: skip
 if a.out:
     Path(a.out).write_text(json.dumps({
         "command": "python results/probes/trial_spread.py " + " ".join(sys.argv[1:]),
