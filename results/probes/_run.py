@@ -26,22 +26,23 @@ def latest_population(run: Path):
     return int(state.generation), pop, ga_cfg, meta
 
 
-def selection_setup(run):
+def selection_setup(run, **eval_overrides):
     """(EvalConfig, key) of `run`'s fixed selection trials: `fitness.select_config` of its
-    evaluation and `--select-trials`, and the one key `fitness.make_select_fn` draws."""
+    evaluation and `--select-trials`, and the one key `fitness.make_select_fn` draws.
+    `eval_overrides` replace fields of the run's evaluation first (e.g. max_load_pct=170: the
+    same keys and load fractions, scaled to another top load)."""
     config = json.loads((Path(run) / "config.json").read_text())
-    cfg = fitness.select_config(
-        fitness.EvalConfig(**config["eval"]), config["run"]["select.trials"]
-    )
+    cfg = fitness.EvalConfig(**(config["eval"] | eval_overrides))
+    cfg = fitness.select_config(cfg, config["run"]["select.trials"])
     return cfg, fitness.select_key(config["run"]["select.seed"])
 
 
-def selection_walks(run, genes):
+def selection_walks(run, genes, **eval_overrides):
     """`genes` (n, genes) walk `run`'s fixed selection trials (`fitness.select_config` of its
     evaluation and `--select-trials`, with the one key `fitness.make_select_fn` draws), in one
     batched call: (their EvalConfig, that key, scores (n,), host sim.Result (n, trials, 2),
-    wall s)."""
-    cfg, key = selection_setup(run)
+    wall s). `eval_overrides` as `selection_setup` takes them."""
+    cfg, key = selection_setup(run, **eval_overrides)
     t0 = time.time()
     score, res = jax.device_get(fitness.make_evaluate(cfg)(key, jnp.asarray(genes, jnp.float32)))
     return cfg, key, score, res, time.time() - t0

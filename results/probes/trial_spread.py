@@ -5,6 +5,7 @@ scores lie (the spread that selection can rank on).
 
     python results/probes/trial_spread.py runs/g25 --every 2 \
         --out results/probes/trial_spread_g25.json  # 50 members, ~10 min on the 2-core CPU
+    python results/probes/trial_spread.py runs/cpu79 --max-load-pct 170  # A79's at 170 %
 
 Per load band (% of each member's unloaded body mass) it prints the member-trials, the share
 that stayed up for the trial's full length in both directions, the mean seconds up, and the
@@ -32,8 +33,13 @@ p.add_argument("run")
 p.add_argument("--every", type=int, default=1, help="walk every N-th member (default 1: all)")
 p.add_argument("--bands", type=float, nargs="+", default=[0, 50, 100, 150, 200.01],
                help="load band edges in %% of the unloaded body mass")  # fmt: skip
+p.add_argument("--max-load-pct", type=float, default=None,
+               help="walk the run's selection keys with its loads scaled to this top load "
+               "(its heavy trials carry exactly this; default: the run's own)")  # fmt: skip
 p.add_argument("--out", default="")
 a = p.parse_args()
+if a.max_load_pct is not None and not 0 < a.max_load_pct <= 1000:
+    sys.exit(f"trial_spread.py: --max-load-pct must be in (0, 1000], got {a.max_load_pct}")
 if a.every < 1:
     sys.exit("trial_spread.py: --every must be >= 1")
 if len(a.bands) < 2 or any(hi <= lo for lo, hi in zip(a.bands[:-1], a.bands[1:], strict=True)):
@@ -41,7 +47,8 @@ if len(a.bands) < 2 or any(hi <= lo for lo, hi in zip(a.bands[:-1], a.bands[1:],
 run = Path(a.run)
 gen, pop, _, _ = latest_population(run)
 genes = pop[:: a.every]
-cfg, key, score, res, wall = selection_walks(run, genes)
+over = {} if a.max_load_pct is None else {"max_load_pct": a.max_load_pct}
+cfg, key, score, res, wall = selection_walks(run, genes, **over)
 n = len(genes)
 per_trial = np.asarray(fitness.trial_scores(res, cfg))  # (n, trials)
 t = np.asarray(res.seconds_walked)  # (n, trials, 2) s
