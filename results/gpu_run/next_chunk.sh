@@ -140,6 +140,7 @@ A0=${A/--standing-trials 3/--standing-trials 0}  # no unpushed trials (G18 on); 
 N21="--mutation 0.05 --mutation-decay 100 --episode-seconds 20 --internal-noise 0.1"  # G21 on: 20 s trials at 10 % internal noise
 F22="--fast-trials 3 --fast-min-speed-m-s 0.1 --fast-speed-m-s 0.3"  # G22 on: three unloaded fast trials at 0.1, 0.2, 0.3 m/s
 T19="--select-trials 20 --select-top 4 --ankle-torque-nm 150 --push-max-n 1000"  # G19 on: selection on 20 trials, the 150 N·m ankle, the 1000 N push cap
+G25="$N21 --episode-seconds 40 $F22 --max-load-pct 200 $T19"  # G25-G27's shared flags: G24's with loads to 200 %
 RUNS=$(grep -oE '^  g[0-9]+\)' "$0" | tr -d ' )' | paste -sd ' ')  # the case labels below, once
 case ${RUN:?set RUN to one of: $RUNS} in
   g1) A="--islands 2 --pop 50 --chunk 10 --checkpoint-every 10 --no-progress --standing-trials 2 --knee-pressure stance --knee-extend-rad-s 1 --max-flight-s 0.05"
@@ -171,11 +172,11 @@ case ${RUN:?set RUN to one of: $RUNS} in
   g24) A=$A0
        X="--generations 200 --seed 24 --init results/probes/blend_a73_a74_a0.5.npz $N21 --episode-seconds 40 $F22 --max-load-pct 150 $T19" ;;
   g25) A=$A0
-       X="--generations 200 --seed 25 --init results/probes/g24_pop160_58.npz $N21 --episode-seconds 40 $F22 --max-load-pct 200 $T19" ;;
+       X="--generations 200 --seed 25 --init results/probes/g24_pop160_58.npz $G25" ;;
   g26) A=$A0
-       X="--generations 200 --seed 26 --init results/probes/climb58.npz $N21 --episode-seconds 40 $F22 --max-load-pct 200 --heavy-trials 2 $T19" ;;
+       X="--generations 200 --seed 26 --init results/probes/climb58.npz $G25 --heavy-trials 2" ;;
   g27) A=$A0
-       X="--generations 200 --seed 27 --init results/probes/climb58.npz $N21 --episode-seconds 40 $F22 --max-load-pct 200 --heavy-trials 2 --heavy-direction-score forward --heavy-speed-m-s 0.25 $T19" ;;
+       X="--generations 200 --seed 27 --init results/probes/climb58.npz $G25 --heavy-trials 2 --heavy-direction-score forward --heavy-speed-m-s 0.25" ;;
   *) echo "next_chunk.sh: RUN must be one of: $RUNS; got '$RUN'" >&2; exit 2 ;;
 esac
 D=${RUN_DIR:-runs/$RUN}
