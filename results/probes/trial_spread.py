@@ -55,9 +55,8 @@ t = np.asarray(res.seconds_walked)  # (n, trials, 2) s
 bad = np.asarray(res.fell) | np.asarray(res.diverged)
 unloaded_kg = np.asarray(res.body_mass_kg - res.load_kg)
 load_pct = np.asarray(res.load_kg)[..., 0] / unloaded_kg[..., 0] * 100.0  # (n, trials)
-none = np.zeros(cfg.trials, bool)
-fast = np.asarray(trials.fast_trials_mask(cfg)) if cfg.fast_trials else none
-heavy = np.asarray(trials.heavy_trials_mask(cfg)) if cfg.heavy_trials else none
+fast = np.asarray(trials.fast_trials_mask(cfg))  # (trials,) bool, all False without them
+heavy = np.asarray(trials.heavy_trials_mask(cfg))
 up_full = (~bad).all(axis=-1)  # (n, trials): up to the trial's end both ways
 print(f"{run} generation {gen}: {n} members x {cfg.trials} selection trials "
       f"({int(fast.sum())} fast, {int(heavy.sum())} heavy, scored "
