@@ -78,6 +78,7 @@ EVAL_FLAGS = {
     "standing_trials": "--standing-trials",
     "max_load_pct": "--max-load-pct",
     "heavy_trials": "--heavy-trials",
+    "heavy_load_pct": "--heavy-load-pct",
     "heavy_seconds": "--heavy-seconds",
     "heavy_direction_score": "--heavy-direction-score",
     "heavy_speed_m_s": "--heavy-speed-m-s",
@@ -104,6 +105,7 @@ LATER_EVAL_DEFAULTS = {
     "eval.standing_trials": 0,
     "eval.max_load_pct": 0.0,
     "eval.heavy_trials": 0,
+    "eval.heavy_load_pct": 0.0,
     "eval.heavy_seconds": 0.0,
     "eval.heavy_direction_score": "",
     "eval.heavy_speed_m_s": 0.0,
@@ -341,8 +343,18 @@ def build_parser() -> argparse.ArgumentParser:
         type=_nonneg_int,
         default=None,
         help="biped: how many of the --trials (pushed, the last ones) carry exactly "
-        "--max-load-pct instead of a drawn load, so that dropping the heaviest load costs "
-        "fitness in every evaluation; --select-trials keeps the share, at least 1 (default 0)",
+        "--max-load-pct (or --heavy-load-pct) instead of a drawn load, so that dropping the "
+        "heaviest load costs fitness in every evaluation; --select-trials keeps the share, at "
+        "least 1 (default 0)",
+    )
+    a(
+        "--heavy-load-pct",
+        type=_float_in(0.0, math.inf),
+        default=None,
+        help="biped: with --heavy-trials, the load they carry in %% of the body's mass, one "
+        "step of a staircase of runs (each --init from the last champion) that raises it "
+        "towards Fig. 6's 200 while the other trials keep drawing from U[0, --max-load-pct] "
+        "(default 0: --max-load-pct)",
     )
     a(
         "--heavy-seconds",

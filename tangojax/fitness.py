@@ -76,6 +76,11 @@ class EvalConfig:
     # the last `heavy_trials` pushed trials carry exactly max_load_pct instead of a draw, which
     # exceeds 150 % of 200 % in only a quarter of the trials (results/EVOLUTION.md, session 16)
     heavy_trials: int = 0
+    # what the heavy trials carry, % of body mass (0: max_load_pct). At a fixed 200 % every
+    # member of A79 fell within about 4 s forward, so those trials ranked no one; at 170 % the
+    # same members' heavy scores spread as widely as light trials' (EVOLUTION.md, session 48),
+    # hence a staircase of runs, each seeded from the last, that raises this towards 200
+    heavy_load_pct: float = 0.0
     # how long each heavy trial lasts, s (0: episode_seconds): a loaded fall then costs more t,
     # but t weighs the trial more too (sessions 17–18); the batch then runs this long
     heavy_seconds: float = 0.0
@@ -116,6 +121,10 @@ class EvalConfig:
         """The fast trials' (top) push target, m/s: fast_speed_m_s, else max_speed_m_s."""
         return self.fast_speed_m_s or self.max_speed_m_s
 
+    def heavy_pct(self) -> float:
+        """The load each heavy trial carries, % of body mass: heavy_load_pct, else max_load_pct."""
+        return self.heavy_load_pct or self.max_load_pct
+
     def longest_seconds(self) -> float:
         """The longest walk of an evaluation, s: the heavy trials' if they last longer."""
         return max(self.episode_seconds, self.heavy_seconds if self.heavy_trials else 0.0)
@@ -143,7 +152,8 @@ class EvalConfig:
         if self.torque_measure not in TORQUE_MEASURES:
             raise ValueError(f"torque_measure must be one of {', '.join(TORQUE_MEASURES)}, "
                              f"got {self.torque_measure!r}")  # fmt: skip
-        for name in ("max_load_pct", "fast_speed_m_s", "heavy_seconds", "heavy_speed_m_s"):
+        for name in ("max_load_pct", "heavy_load_pct", "fast_speed_m_s", "heavy_seconds",
+                     "heavy_speed_m_s"):
             if not 0 <= getattr(self, name) < float("inf"):
                 raise ValueError(f"{name} must be a finite value ≥ 0, got {getattr(self, name)}")
         pushed = self.trials - self.standing_trials
@@ -171,6 +181,7 @@ class EvalConfig:
             ("fast_min_speed_m_s", "fast_trials", "sets"),
             ("fast_weight", "fast_trials", "weighs"),
             ("fast_direction_score", "fast_trials", "sets"),
+            ("heavy_load_pct", "heavy_trials", "loads"),
             ("heavy_seconds", "heavy_trials", "lengthens"),
             ("heavy_direction_score", "heavy_trials", "sets"),
             ("heavy_speed_m_s", "heavy_trials", "sets"),

@@ -65,7 +65,7 @@ def scenarios(key: jax.Array, genomes: jax.Array, cfg: EvalConfig) -> sim.Scenar
     load_kg = full(0.0)
     if cfg.max_load_pct > 0:  # static: the paper's unloaded evaluation draws nothing
         frac = jax.random.uniform(k_load, (cfg.trials, 1), maxval=cfg.max_load_pct / 100)
-        frac = jnp.where(heavy, cfg.max_load_pct / 100, frac)  # the other trials keep their draws
+        frac = jnp.where(heavy, cfg.heavy_pct() / 100, frac)  # the other trials keep their draws
         frac = jnp.where(fast, 0.0, frac)  # the velocity test (Fig. 4) walks unloaded
         mass_kg = jax.vmap(sim.body_mass_kg)(genes)
         load_kg = (mass_kg[:, None, None] * jnp.broadcast_to(frac, (cfg.trials, 2))).reshape(-1)

@@ -219,6 +219,32 @@ def test_heavy_seconds_lengthen_only_the_heavy_trials():
         fitness.make_evaluate(dataclasses.replace(cfg, heavy_seconds=-1.0))
 
 
+def test_heavy_load_pct_loads_only_the_heavy_trials_and_the_draws_stay():
+    """A staircase step (session 49): heavy trials at 170 % while the others draw U[0, 200] %."""
+    genomes = population()
+    mass_kg = np.asarray(jax.vmap(sim.body_mass_kg)(genomes.astype(jnp.float32)))
+
+    def kg(cfg):  # (individual, trial, direction)
+        sc = trials.scenarios(jax.random.PRNGKey(4), genomes, cfg)
+        return np.asarray(sc.load_kg).reshape(3, cfg.trials, 2)
+
+    full = fitness.EvalConfig(trials=5, standing_trials=1, max_load_pct=200.0, heavy_trials=2)
+    step = dataclasses.replace(full, heavy_load_pct=170.0)
+    assert step.heavy_pct() == 170.0 and full.heavy_pct() == 200.0
+    np.testing.assert_allclose(kg(step)[:, 3:], 1.7 * mass_kg[:, None, None] * np.ones((3, 2, 2)),
+                               rtol=1e-6)  # fmt: skip
+    np.testing.assert_array_equal(kg(step)[:, :3], kg(full)[:, :3])  # the draws do not move
+    # they scale with max_load_pct alone (U[0, 1] times it, one key), not with the heavy load
+    half = dataclasses.replace(step, max_load_pct=100.0)
+    np.testing.assert_allclose(kg(step)[:, :3], 2.0 * kg(half)[:, :3], rtol=1e-6)
+    np.testing.assert_allclose(kg(half)[:, 3:], kg(step)[:, 3:], rtol=1e-6)
+    assert fitness.select_config(step, 10).heavy_pct() == 170.0  # selection walks the same step
+    with pytest.raises(ValueError, match="heavy_load_pct needs heavy_trials"):
+        fitness.make_evaluate(fitness.EvalConfig(max_load_pct=200.0, heavy_load_pct=170.0))
+    with pytest.raises(ValueError, match="heavy_load_pct must be"):
+        fitness.make_evaluate(dataclasses.replace(step, heavy_load_pct=-1.0))
+
+
 def test_heavy_trials_can_be_scored_forward_at_their_own_speed():
     cfg = fitness.EvalConfig(trials=3, standing_trials=1, max_load_pct=200.0, heavy_trials=1,
                              heavy_direction_score="forward", heavy_speed_m_s=0.25)  # fmt: skip

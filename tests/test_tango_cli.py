@@ -290,6 +290,21 @@ def test_choice_flags_offer_what_the_fitness_module_accepts(tango):
     assert tuple(acts["pitch_reference"].choices) == fitness.PITCH_REFERENCES
 
 
+def test_every_evaluation_setting_has_a_flag_and_a_resume_default(tango):
+    """A new EvalConfig field without a flag could not be run; without a LATER_EVAL_DEFAULTS
+    entry the committed checkpoints, which predate it, would be refused on resume."""
+    import dataclasses
+
+    from tangojax import fitness
+
+    original = {"trials", "episode_seconds", "min_speed_m_s", "max_speed_m_s", "fitness_units",
+                "internal_noise", "external_noise"}  # fmt: skip
+    for f in dataclasses.fields(fitness.EvalConfig):
+        assert f.name == "early_exit" or f.name in tango.EVAL_FLAGS, f.name
+        if f.name not in original:
+            assert tango.LATER_EVAL_DEFAULTS["eval." + f.name] == f.default, f.name
+
+
 def test_changed_config_on_resume_is_refused_and_leaves_the_run_alone(tango, runs, capsys):
     out, _ = runs["a"]
     before = {p: p.stat().st_mtime_ns for p in out.rglob("*")}
@@ -514,6 +529,9 @@ def test_biped_bad_init_file_or_speed_range_is_refused(tango, tmp_path, capsys):
     assert tango.main(["--problem", "biped", "--heavy-speed-m-s", "0.25", "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--heavy-speed-m-s" in err[0], err
+    assert tango.main(["--problem", "biped", "--heavy-load-pct", "170", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--heavy-load-pct" in err[0] and "heavy_trials" in err[0], err
     assert tango.main(["--problem", "biped", "--heavy-weight", "3", "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--heavy-weight" in err[0] and "heavy_trials" in err[0], err

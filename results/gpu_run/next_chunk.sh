@@ -123,6 +123,10 @@
 #     Fig. 6 walks them, forward at 0.25 m/s (--heavy-direction-score forward --heavy-speed-m-s
 #     0.25, G10-G12's; session 48: climb58 carries 200 % forward for 40 s in 1 of its 4 heavy
 #     selection trials, and the worse of two scores it 1.0; A79 runs these flags on the CPU)
+#   L=450 RUN=g28 bash results/gpu_run/next_chunk.sh    # G28: G27 with the heavy trials at 170 %
+#     (--heavy-load-pct 170; the others still draw U[0, 200] %), the first step of a staircase of
+#     runs, each seeded from the last champion (session 49: A79's members last 4.0 s forward under
+#     a fixed 200 %, score sd 3.11, but 9.0 s at 170 %, sd 8.04, as wide as light trials')
 # EVAL=1 first runs load.py, velocity.py (10 x 20 s) and noise.py on $D/champion.npz (about 180 s
 # on an H100) and packs them as $OUT/${RUN}_eval.tgz (experiments/gpu_eval.sh); L=0 then skips
 # the chunk. Session 37 chained the tests into a chunk's command without packing them, and lost
@@ -140,7 +144,8 @@ A0=${A/--standing-trials 3/--standing-trials 0}  # no unpushed trials (G18 on); 
 N21="--mutation 0.05 --mutation-decay 100 --episode-seconds 20 --internal-noise 0.1"  # G21 on: 20 s trials at 10 % internal noise
 F22="--fast-trials 3 --fast-min-speed-m-s 0.1 --fast-speed-m-s 0.3"  # G22 on: three unloaded fast trials at 0.1, 0.2, 0.3 m/s
 T19="--select-trials 20 --select-top 4 --ankle-torque-nm 150 --push-max-n 1000"  # G19 on: selection on 20 trials, the 150 N·m ankle, the 1000 N push cap
-G25="$N21 --episode-seconds 40 $F22 --max-load-pct 200 $T19"  # G25-G27's shared flags: G24's with loads to 200 %
+G25="$N21 --episode-seconds 40 $F22 --max-load-pct 200 $T19"  # G25-G28's shared flags: G24's with loads to 200 %
+H27="--heavy-trials 2 --heavy-direction-score forward --heavy-speed-m-s 0.25"  # G27 on: two heavy trials walked as Fig. 6 walks
 RUNS=$(grep -oE '^  g[0-9]+\)' "$0" | tr -d ' )' | paste -sd ' ')  # the case labels below, once
 case ${RUN:?set RUN to one of: $RUNS} in
   g1) A="--islands 2 --pop 50 --chunk 10 --checkpoint-every 10 --no-progress --standing-trials 2 --knee-pressure stance --knee-extend-rad-s 1 --max-flight-s 0.05"
@@ -176,7 +181,9 @@ case ${RUN:?set RUN to one of: $RUNS} in
   g26) A=$A0
        X="--generations 200 --seed 26 --init results/probes/climb58.npz $G25 --heavy-trials 2" ;;
   g27) A=$A0
-       X="--generations 200 --seed 27 --init results/probes/climb58.npz $G25 --heavy-trials 2 --heavy-direction-score forward --heavy-speed-m-s 0.25" ;;
+       X="--generations 200 --seed 27 --init results/probes/climb58.npz $G25 $H27" ;;
+  g28) A=$A0
+       X="--generations 200 --seed 28 --init results/probes/climb58.npz $G25 $H27 --heavy-load-pct 170" ;;
   *) echo "next_chunk.sh: RUN must be one of: $RUNS; got '$RUN'" >&2; exit 2 ;;
 esac
 D=${RUN_DIR:-runs/$RUN}
