@@ -152,8 +152,8 @@ class EvalConfig:
         if self.torque_measure not in TORQUE_MEASURES:
             raise ValueError(f"torque_measure must be one of {', '.join(TORQUE_MEASURES)}, "
                              f"got {self.torque_measure!r}")  # fmt: skip
-        finite = ("max_load_pct", "heavy_load_pct", "fast_speed_m_s", "heavy_seconds", "heavy_speed_m_s")
-        for name in finite:
+        finite = ("max_load_pct", "heavy_load_pct", "heavy_seconds", "heavy_speed_m_s")
+        for name in finite + ("fast_speed_m_s",):
             if not 0 <= getattr(self, name) < float("inf"):
                 raise ValueError(f"{name} must be a finite value ≥ 0, got {getattr(self, name)}")
         pushed = self.trials - self.standing_trials
