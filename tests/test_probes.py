@@ -181,3 +181,50 @@ def test_run_tests_reports_a_failing_test_runs_the_rest_and_refuses_bad_input(tm
         p, _ = _run_tests(tmp_path, *args)
         assert p.returncode == 2 and said in p.stderr, (args, p.stderr)
     assert sorted(f.name for f in probes.glob("*.json")) == ["broken_load.json"]  # nothing new
+
+
+def test_trial_spread_bands_each_trial_by_its_kind_and_load():
+    """trial_spread.py (session 48): per band, who stays up, the members' score spread and how
+    that band's scores follow the selection score."""
+    import numpy as np
+    from trial_spread import band_rows
+
+    # 3 members x 4 trials: 0 fast, 1 at 20 %, 2 at 120 %, 3 heavy
+    per_trial = np.array([[1.0, 2.0, 0.5, 0.1], [3.0, 4.0, 0.5, 0.3], [5.0, 6.0, 0.5, 0.2]])
+    seconds = np.full((3, 4, 2), 40.0)
+    seconds[:, 2] = [[2.0, 1.0], [3.0, 1.0], [4.0, 1.0]]  # all fall at 120 %, backward first
+    bad = seconds < 40.0
+    fast, heavy = np.array([1, 0, 0, 0], bool), np.array([0, 0, 0, 1], bool)
+    score = np.array([1.0, 2.0, 3.0])
+    rows = band_rows(per_trial, seconds, bad, np.array([0.0, 20.0, 120.0, 200.0]), fast, heavy,
+                     score, [0, 50, 100, 150, 200.01])  # fmt: skip
+    by = {r["band"]: r for r in rows}
+    assert list(by) == ["fast", "heavy", "0-50 %", "100-150 %"]  # 50-100 % has no trial
+    assert by["fast"]["up_full_share"] == 1.0 and by["100-150 %"]["up_full_share"] == 0.0
+    assert by["100-150 %"]["mean_seconds_up"] == 1.0  # the worse walk
+    assert by["100-150 %"]["mean_seconds_up_forward"] == 3.0
+    assert by["0-50 %"]["score_sd"] == pytest.approx(np.std([2.0, 4.0, 6.0]))
+    assert by["0-50 %"]["corr_with_selection_score"] == pytest.approx(1.0)
+    assert np.isnan(by["100-150 %"]["corr_with_selection_score"])  # no spread: no correlation
+    assert by["heavy"]["corr_with_selection_score"] == pytest.approx(0.5)
+    assert by["heavy"]["member_trials"] == 3 and by["0-50 %"]["trials"] == 1
+
+
+@pytest.mark.parametrize(
+    "args, says",
+    [
+        (["--every", "0"], "--every"),
+        (["--max-load-pct", "0"], "--max-load-pct"),
+        (["--heavy-load-pct", "2000"], "--heavy-load-pct"),
+        (["--bands", "50", "10"], "--bands"),
+        (["--heavy-load-pct", "185"], "--heavy-load-pct"),  # G25 has no heavy trials
+    ],
+)
+def test_trial_spread_refuses_bad_input_in_one_line(args, says, capsys):
+    from trial_spread import main
+
+    run = PROBES.parents[0] / "gpu_run" / "g25"
+    with pytest.raises(SystemExit) as e:
+        main([str(run), *args])
+    said = capsys.readouterr().err + ("" if isinstance(e.value.code, int) else e.value.code)
+    assert e.value.code != 0 and len(said.strip().splitlines()) == 1 and says in said, said

@@ -6,6 +6,7 @@ scores lie (the spread that selection can rank on).
     python results/probes/trial_spread.py runs/g25 --every 2 \
         --out results/probes/trial_spread_g25.json  # 50 members, ~10 min on the 2-core CPU
     python results/probes/trial_spread.py runs/cpu79 --max-load-pct 170  # A79's at 170 %
+    python results/probes/trial_spread.py runs/g28 --heavy-load-pct 185  # G28's next step
 
 Per load band (% of each member's unloaded body mass) it prints the member-trials, the share
 that stayed up for the trial's full length in both directions, the mean seconds up, and the
@@ -28,66 +29,101 @@ from _run import latest_population, selection_walks
 
 from tangojax import fitness, trials
 
-p = argparse.ArgumentParser()
-p.add_argument("run")
-p.add_argument("--every", type=int, default=1, help="walk every N-th member (default 1: all)")
-p.add_argument("--bands", type=float, nargs="+", default=[0, 50, 100, 150, 200.01],
-               help="load band edges in %% of the unloaded body mass")  # fmt: skip
-p.add_argument("--max-load-pct", type=float, default=None,
-               help="walk the run's selection keys with its loads scaled to this top load "
-               "(its heavy trials carry exactly this; default: the run's own)")  # fmt: skip
-p.add_argument("--out", default="")
-a = p.parse_args()
-if a.max_load_pct is not None and not 0 < a.max_load_pct <= 1000:
-    sys.exit(f"trial_spread.py: --max-load-pct must be in (0, 1000], got {a.max_load_pct}")
-if a.every < 1:
-    sys.exit("trial_spread.py: --every must be >= 1")
-if len(a.bands) < 2 or any(hi <= lo for lo, hi in zip(a.bands[:-1], a.bands[1:], strict=True)):
-    sys.exit(f"trial_spread.py: --bands must be at least two rising edges, got {a.bands}")
-run = Path(a.run)
-gen, pop, _, _ = latest_population(run)
-genes = pop[:: a.every]
-over = {} if a.max_load_pct is None else {"max_load_pct": a.max_load_pct}
-cfg, key, score, res, wall = selection_walks(run, genes, **over)
-n = len(genes)
-per_trial = np.asarray(fitness.trial_scores(res, cfg))  # (n, trials)
-t = np.asarray(res.seconds_walked)  # (n, trials, 2) s
-bad = np.asarray(res.fell) | np.asarray(res.diverged)
-unloaded_kg = np.asarray(res.body_mass_kg - res.load_kg)
-load_pct = np.asarray(res.load_kg)[..., 0] / unloaded_kg[..., 0] * 100.0  # (n, trials)
-fast = np.asarray(trials.fast_trials_mask(cfg))  # (trials,) bool, all False without them
-heavy = np.asarray(trials.heavy_trials_mask(cfg))
-up_full = (~bad).all(axis=-1)  # (n, trials): up to the trial's end both ways
-print(f"{run} generation {gen}: {n} members x {cfg.trials} selection trials "
-      f"({int(fast.sum())} fast, {int(heavy.sum())} heavy, scored "
-      f"{cfg.heavy_direction_score or cfg.direction_score}), {wall:.0f} s")  # fmt: skip
-print("band            trials  member-trials  up full  mean t s (worse fwd bwd)  score sd  corr")
-rows = []
-bands = [("fast", fast), ("heavy", heavy)] + [
-    (f"{lo:.0f}-{hi:.0f} %", ~fast & ~heavy & (load_pct[0] >= lo) & (load_pct[0] < hi))
-    for lo, hi in zip(a.bands[:-1], a.bands[1:], strict=True)
-]
-for name, cols in bands:
-    if not cols.any():
-        continue
-    band_score = per_trial[:, cols].mean(axis=1)
-    corr = float(np.corrcoef(band_score, score)[0, 1]) if band_score.std() > 0 else float("nan")
-    row = {"band": name, "trials": int(cols.sum()), "member_trials": int(n * cols.sum()),
-           "up_full_share": float(up_full[:, cols].mean()),
-           "mean_seconds_up": float(t[:, cols].min(axis=-1).mean()),  # the worse walk
-           "mean_seconds_up_forward": float(t[:, cols, 0].mean()),
-           "mean_seconds_up_backward": float(t[:, cols, 1].mean()),
-           "score_sd": float(per_trial[:, cols].std(axis=0).mean()),
-           "score_mean": float(per_trial[:, cols].mean()),
-           "corr_with_selection_score": corr}  # fmt: skip
-    rows.append(row)
-    print(f"{name:14s}  {row['trials']:6d}  {row['member_trials']:13d}  "
-          f"{row['up_full_share']:7.2f}  {row['mean_seconds_up']:8.1f} "
-          f"{row['mean_seconds_up_forward']:5.1f} {row['mean_seconds_up_backward']:5.1f}  "
-          f"            {row['score_sd']:8.2f}  {corr:5.2f}")  # fmt: skip
-if a.out:
-    Path(a.out).write_text(json.dumps({
-        "command": "python results/probes/trial_spread.py " + " ".join(sys.argv[1:]),
-        "generation": gen, "members": n, "wall_s": wall,
-        "trial_load_pct_member0": load_pct[0].round(1).tolist(),
-        "selection_score": np.asarray(score).tolist(), "bands": rows}, indent=1))  # fmt: skip
+
+def band_rows(per_trial, seconds, bad, load_pct, fast, heavy, score, edges):
+    """One row per non-empty band: "fast", "heavy", then the other trials by the load edges (%).
+
+    per_trial (members, trials) equation (2) per trial; seconds and bad (members, trials, 2),
+    the walks' seconds up and fell-or-diverged; load_pct (trials,); fast, heavy (trials,) bool;
+    score (members,) the selection score."""
+    up_full = (~bad).all(axis=-1)  # (members, trials): up to the trial's end both ways
+    bands = [("fast", fast), ("heavy", heavy)] + [
+        (f"{lo:.0f}-{hi:.0f} %", ~fast & ~heavy & (load_pct >= lo) & (load_pct < hi))
+        for lo, hi in zip(edges[:-1], edges[1:], strict=True)
+    ]
+    rows = []
+    for name, cols in bands:
+        if not cols.any():
+            continue
+        band_score = per_trial[:, cols].mean(axis=1)
+        spread = band_score.std() > 0 and np.std(score) > 0
+        corr = float(np.corrcoef(band_score, score)[0, 1]) if spread else float("nan")
+        rows.append({"band": name, "trials": int(cols.sum()),
+                     "member_trials": int(per_trial.shape[0] * cols.sum()),
+                     "up_full_share": float(up_full[:, cols].mean()),
+                     "mean_seconds_up": float(seconds[:, cols].min(axis=-1).mean()),  # worse
+                     "mean_seconds_up_forward": float(seconds[:, cols, 0].mean()),
+                     "mean_seconds_up_backward": float(seconds[:, cols, 1].mean()),
+                     "score_sd": float(per_trial[:, cols].std(axis=0).mean()),
+                     "score_mean": float(per_trial[:, cols].mean()),
+                     "corr_with_selection_score": corr})  # fmt: skip
+    return rows
+
+
+def parse(argv):
+    p = argparse.ArgumentParser(prog="trial_spread.py")
+    p.add_argument("run")
+    p.add_argument("--every", type=int, default=1, help="walk every N-th member (default 1: all)")
+    p.add_argument("--bands", type=float, nargs="+", default=[0, 50, 100, 150, 200.01],
+                   help="load band edges in %% of the unloaded body mass")  # fmt: skip
+    p.add_argument("--max-load-pct", type=float, default=None,
+                   help="walk the run's selection keys with its loads scaled to this top load "
+                   "(its heavy trials carry exactly this unless the run sets --heavy-load-pct; "
+                   "default: the run's own)")  # fmt: skip
+    p.add_argument("--heavy-load-pct", type=float, default=None,
+                   help="the heavy trials carry this instead (the next step of a staircase; "
+                   "default: the run's own)")  # fmt: skip
+    p.add_argument("--out", default="")
+    a = p.parse_args(argv)
+    for flag in ("max_load_pct", "heavy_load_pct"):
+        v = getattr(a, flag)
+        if v is not None and not 0 < v <= 1000:
+            name = "--" + flag.replace("_", "-")
+            p.exit(2, f"trial_spread.py: {name} must be in (0, 1000], got {v}\n")
+    if a.every < 1:
+        p.exit(2, "trial_spread.py: --every must be >= 1\n")
+    if len(a.bands) < 2 or any(hi <= lo for lo, hi in zip(a.bands[:-1], a.bands[1:], strict=True)):
+        p.exit(2, f"trial_spread.py: --bands must be at least two rising edges, got {a.bands}\n")
+    return a
+
+
+def main(argv=None):
+    a = parse(argv)
+    run = Path(a.run)
+    config = json.loads((run / "config.json").read_text())
+    if a.heavy_load_pct is not None and not config["eval"].get("heavy_trials"):
+        sys.exit(f"trial_spread.py: --heavy-load-pct: {run} has no heavy trials")
+    gen, pop, _, _ = latest_population(run)
+    genes = pop[:: a.every]
+    over = {k: v for k in ("max_load_pct", "heavy_load_pct") if (v := getattr(a, k)) is not None}
+    cfg, key, score, res, wall = selection_walks(run, genes, **over)
+    n = len(genes)
+    per_trial = np.asarray(fitness.trial_scores(res, cfg))  # (n, trials)
+    t = np.asarray(res.seconds_walked)  # (n, trials, 2) s
+    bad = np.asarray(res.fell) | np.asarray(res.diverged)
+    unloaded_kg = np.asarray(res.body_mass_kg - res.load_kg)
+    load_pct = np.asarray(res.load_kg)[..., 0] / unloaded_kg[..., 0] * 100.0  # (n, trials)
+    fast = np.asarray(trials.fast_trials_mask(cfg))  # (trials,) bool, all False without them
+    heavy = np.asarray(trials.heavy_trials_mask(cfg))
+    print(f"{run} generation {gen}: {n} members x {cfg.trials} selection trials "
+          f"({int(fast.sum())} fast, {int(heavy.sum())} heavy at {cfg.heavy_pct():g} %, scored "
+          f"{cfg.heavy_direction_score or cfg.direction_score}), {wall:.0f} s")  # fmt: skip
+    print("band            trials  member-trials  up full  mean t s (worse fwd bwd)"
+          "  score sd  corr")  # fmt: skip
+    rows = band_rows(per_trial, t, bad, load_pct[0], fast, heavy, np.asarray(score), a.bands)
+    for row in rows:
+        print(f"{row['band']:14s}  {row['trials']:6d}  {row['member_trials']:13d}  "
+              f"{row['up_full_share']:7.2f}  {row['mean_seconds_up']:8.1f} "
+              f"{row['mean_seconds_up_forward']:5.1f} {row['mean_seconds_up_backward']:5.1f}  "
+              f"            {row['score_sd']:8.2f}  "
+              f"{row['corr_with_selection_score']:5.2f}")  # fmt: skip
+    if a.out:
+        Path(a.out).write_text(json.dumps({
+            "command": "python results/probes/trial_spread.py " + " ".join(sys.argv[1:]),
+            "generation": gen, "members": n, "wall_s": wall,
+            "trial_load_pct_member0": load_pct[0].round(1).tolist(),
+            "selection_score": np.asarray(score).tolist(), "bands": rows}, indent=1))  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
