@@ -194,3 +194,20 @@ def restore_latest(
     # compilation (cache) key than a fresh run's; uncommitted ones reuse the same executable.
     leaves = [jnp.asarray(np.asarray(restored[f"leaf_{i:04d}"])) for i in range(len(restored))]
     return jax.tree.unflatten(jax.tree.structure(template), leaves)
+
+
+def restore_population(directory) -> tuple[int, np.ndarray]:
+    """(generation, genomes (islands, pop, genes)) of the newest checkpoint in `directory`,
+    under the config saved with it: to seed a new run with an earlier run's population, e.g.
+    the next step of a staircase of heavier loads. Raises CheckpointError when there is none."""
+    directory = Path(directory)
+    step = latest_generation(directory)
+    if step is None:
+        raise CheckpointError(f"no checkpoint found in {directory}")
+    with _manager(directory, create=False) as mngr:
+        saved = _read_info(mngr, step)["config"]
+    born = config_dict(ga.GAConfig())  # fields added after the checkpoint: their defaults
+    cfg = ga.GAConfig(**{**born, **saved})
+    state = restore_latest(directory, cfg)
+    return int(state.generation), np.asarray(state.genomes)
+

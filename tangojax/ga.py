@@ -189,7 +189,9 @@ def init(key: jax.Array, cfg: GAConfig, num_genes: int, seed_genome=None) -> GAS
 
     With `seed_genome` (num_genes,), the population starts as that genome mutated once as the GA
     mutates, m = cfg.mutation_init on each gene with probability cfg.mutation_gene_prob (one
-    exact copy per island), e.g. to start from a hand-set design or an evolved champion.
+    exact copy per island), e.g. to start from a hand-set design or an evolved champion. With
+    a whole population (islands, pop, num_genes), e.g. an earlier run's latest
+    (`checkpoint.restore_population`), it starts as that population, unmutated.
     Genes below a `cfg.gene_floor` start at the floor, the seed's copies included.
     """
     if any(i >= num_genes for i, _ in cfg.gene_floor):
@@ -197,8 +199,10 @@ def init(key: jax.Array, cfg: GAConfig, num_genes: int, seed_genome=None) -> GAS
     if seed_genome is None:
         return _init(_raw_key(key), cfg, num_genes, None)
     seed = jnp.asarray(seed_genome, jnp.float32)
-    if seed.shape != (num_genes,):
-        raise ValueError(f"seed_genome must have shape ({num_genes},), got {seed.shape}")
+    whole = (cfg.islands, cfg.pop, num_genes)
+    if seed.shape not in ((num_genes,), whole):
+        raise ValueError(f"seed_genome must have shape ({num_genes},) or a population's "
+                         f"{whole}, got {seed.shape}")  # fmt: skip
     return _init(_raw_key(key), cfg, num_genes, seed)
 
 
@@ -208,6 +212,8 @@ def _init(key: jax.Array, cfg: GAConfig, num_genes: int, seed_genome) -> GAState
     shape = (cfg.islands, cfg.pop, num_genes)
     if seed_genome is None:
         genomes = jax.random.uniform(k_genomes, shape, jnp.float32)
+    elif seed_genome.shape == shape:  # static: a whole population goes on as it was
+        genomes = seed_genome
     else:
         base = jnp.broadcast_to(seed_genome, shape)
         genomes = mutate(k_genomes, base, cfg.mutation_init)

@@ -64,6 +64,17 @@ def test_keeps_only_the_last_three(step, tmp_path):
     assert int(checkpoint.restore_latest(tmp_path, CFG).generation) == 5
 
 
+def test_restore_population_reads_any_run_under_its_own_config(step, tmp_path):
+    """The population that seeds a new run (tango.py --init RUN_DIR) needs no config given."""
+    s = _run(step, ga.init(jax.random.PRNGKey(3), CFG, GENES), 2)
+    checkpoint.save(tmp_path, s, CFG, meta={"seed": 3})
+    gen, pop = checkpoint.restore_population(tmp_path)
+    assert gen == 2 and pop.shape == (2, 6, GENES)
+    np.testing.assert_array_equal(pop, np.asarray(s.genomes))
+    with pytest.raises(checkpoint.CheckpointError, match="no checkpoint found"):
+        checkpoint.restore_population(tmp_path / "none")
+
+
 def test_refuses_changed_config_naming_the_field(tmp_path):
     checkpoint.save(tmp_path, ga.init(jax.random.PRNGKey(0), CFG, GENES), CFG, meta={"seed": 1})
     with pytest.raises(checkpoint.CheckpointError, match="'pop'") as e:

@@ -226,6 +226,21 @@ def test_a_seeded_population_is_mutated_as_the_ga_mutates():
     np.testing.assert_allclose(g, np.asarray(want), rtol=0, atol=6e-8)
 
 
+def test_a_whole_population_seeds_a_run_unmutated_and_floored():
+    """ga.init from an earlier run's population (tango.py --init RUN_DIR, session 49): it goes
+    on as it was, but for the gene floor; a shape that is neither a genome nor this run's
+    population is refused."""
+    cfg = ga.GAConfig(islands=2, pop=4, mutation_init=0.4, gene_floor=((1, 0.6),))
+    pop = np.asarray(jax.random.uniform(KEY, (2, 4, 3)), np.float32)
+    state = ga.init(KEY, cfg, 3, seed_genome=pop)
+    g = np.asarray(state.genomes)
+    np.testing.assert_array_equal(g[..., [0, 2]], pop[..., [0, 2]])
+    np.testing.assert_array_equal(g[..., 1], np.maximum(pop[..., 1], np.float32(0.6)))
+    assert np.isneginf(np.asarray(state.fitness)).all() and int(state.generation) == 0
+    with pytest.raises(ValueError, match=r"\(3,\) or a population's \(2, 4, 3\)"):
+        ga.init(KEY, cfg, 3, seed_genome=pop[:, :3])
+
+
 def test_same_seed_same_result_other_seed_differs(shared_step):
     def run(seed):
         s = ga.init(jax.random.PRNGKey(seed), SHARED_CFG, 4)

@@ -353,6 +353,30 @@ def test_select_trials_keep_the_champion_by_the_fixed_score_and_resume_checks_th
     assert len(_metrics(out / "metrics.jsonl")) == 8
 
 
+def test_init_from_a_run_folder_starts_from_its_latest_population(tango, runs, tmp_path, capsys):
+    """--init RUN_DIR (session 49): the next step of a staircase goes on with the whole earlier
+    population, not copies of its champion; a population of another size is one line."""
+    from tangojax import checkpoint, problems
+
+    src, _ = runs["a"]
+    gen, pop = checkpoint.restore_population(src / "checkpoints")
+    out = tmp_path / "next"
+    assert tango.main([*TINY, "--generations", "1", "--init", str(src), "--out", str(out)]) == 0
+    assert f"seeded with {src}'s generation-{gen} population" in capsys.readouterr().out
+    (row,) = _metrics(out / "metrics.jsonl")
+    want = np.asarray(problems.sphere(5)(None, pop.reshape(-1, 5)))  # generation 0's fitness
+    assert row["generation"] == 0
+    assert row["mean_fitness"] == pytest.approx(float(want.mean()), rel=1e-5)
+    assert row["best_fitness"] == pytest.approx(float(want.max()), rel=1e-5)
+    small = [*TINY, "--pop", "4", "--init", str(src), "--out", str(tmp_path / "small")]
+    assert tango.main(small) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--init" in err[0] and "2 islands x 8" in err[0], err
+    assert not (tmp_path / "small").exists()
+    genome_file = [*TINY, "--init", "handset", "--out", str(tmp_path / "g")]
+    assert tango.main(genome_file) == 2 and "--init" in capsys.readouterr().err
+
+
 def test_check_says_what_would_run_and_writes_nothing(tango, runs, tmp_path, capsys):
     out, _ = runs["a"]
     before = {p: p.stat().st_mtime_ns for p in out.rglob("*")}
