@@ -193,6 +193,7 @@ def test_trial_spread_bands_each_trial_by_its_kind_and_load():
     per_trial = np.array([[1.0, 2.0, 0.5, 0.1], [3.0, 4.0, 0.5, 0.3], [5.0, 6.0, 0.5, 0.2]])
     seconds = np.full((3, 4, 2), 40.0)
     seconds[:, 2] = [[2.0, 1.0], [3.0, 1.0], [4.0, 1.0]]  # all fall at 120 %, backward first
+    seconds[:, 3, 1] = 2.0  # the heavy trial's backward walks fall, its forward ones do not
     bad = seconds < 40.0
     fast, heavy = np.array([1, 0, 0, 0], bool), np.array([0, 0, 0, 1], bool)
     score = np.array([1.0, 2.0, 3.0])
@@ -201,6 +202,8 @@ def test_trial_spread_bands_each_trial_by_its_kind_and_load():
     by = {r["band"]: r for r in rows}
     assert list(by) == ["fast", "heavy", "0-50 %", "100-150 %"]  # 50-100 % has no trial
     assert by["fast"]["up_full_share"] == 1.0 and by["100-150 %"]["up_full_share"] == 0.0
+    assert by["100-150 %"]["up_full_forward_share"] == 0.0
+    assert by["heavy"]["up_full_share"] == 0.0 and by["heavy"]["up_full_forward_share"] == 1.0
     assert by["100-150 %"]["mean_seconds_up"] == 1.0  # the worse walk
     assert by["100-150 %"]["mean_seconds_up_forward"] == 3.0
     assert by["0-50 %"]["score_sd"] == pytest.approx(np.std([2.0, 4.0, 6.0]))

@@ -9,7 +9,8 @@ scores lie (the spread that selection can rank on).
     python results/probes/trial_spread.py runs/g28 --heavy-load-pct 185  # G28's next step
 
 Per load band (% of each member's unloaded body mass) it prints the member-trials, the share
-that stayed up for the trial's full length in both directions, the mean seconds up, and the
+that stayed up for the trial's full length in both directions (and forward alone, which is
+what a trial scored forward asks; session 49), the mean seconds up, and the
 members' score spread: the mean over the band's trials of the across-member standard deviation
 of equation (2) (both walks combined as the run combines them, tangojax.fitness.trial_scores).
 It also gives the correlation over members between their mean score in the band and their
@@ -51,6 +52,8 @@ def band_rows(per_trial, seconds, bad, load_pct, fast, heavy, score, edges):
         rows.append({"band": name, "trials": int(cols.sum()),
                      "member_trials": int(per_trial.shape[0] * cols.sum()),
                      "up_full_share": float(up_full[:, cols].mean()),
+                     # the forward walk alone: what a trial scored forward (Fig. 6's) asks
+                     "up_full_forward_share": float((~bad[:, cols, 0]).mean()),
                      "mean_seconds_up": float(seconds[:, cols].min(axis=-1).mean()),  # worse
                      "mean_seconds_up_forward": float(seconds[:, cols, 0].mean()),
                      "mean_seconds_up_backward": float(seconds[:, cols, 1].mean()),
@@ -108,14 +111,15 @@ def main(argv=None):
     print(f"{run} generation {gen}: {n} members x {cfg.trials} selection trials "
           f"({int(fast.sum())} fast, {int(heavy.sum())} heavy at {cfg.heavy_pct():g} %, scored "
           f"{cfg.heavy_direction_score or cfg.direction_score}), {wall:.0f} s")  # fmt: skip
-    print("band            trials  member-trials  up full  mean t s (worse fwd bwd)"
+    print("band            trials  member-trials  up full (fwd)  mean t s (worse fwd bwd)"
           "  score sd  corr")  # fmt: skip
     rows = band_rows(per_trial, t, bad, load_pct[0], fast, heavy, np.asarray(score), a.bands)
     for row in rows:
         print(f"{row['band']:14s}  {row['trials']:6d}  {row['member_trials']:13d}  "
-              f"{row['up_full_share']:7.2f}  {row['mean_seconds_up']:8.1f} "
+              f"{row['up_full_share']:7.2f} ({row['up_full_forward_share']:4.2f})  "
+              f"{row['mean_seconds_up']:8.1f} "
               f"{row['mean_seconds_up_forward']:5.1f} {row['mean_seconds_up_backward']:5.1f}  "
-              f"            {row['score_sd']:8.2f}  "
+              f"     {row['score_sd']:8.2f}  "
               f"{row['corr_with_selection_score']:5.2f}")  # fmt: skip
     if a.out:
         Path(a.out).write_text(json.dumps({
