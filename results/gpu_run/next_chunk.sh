@@ -127,6 +127,14 @@
 #     (--heavy-load-pct 170; the others still draw U[0, 200] %), the first step of a staircase of
 #     runs, each seeded from the last champion (session 49: A79's members last 4.0 s forward under
 #     a fixed 200 %, score sd 3.11, but 9.0 s at 170 %, sd 8.04, as wide as light trials')
+#     session 49: 0 -> 90 on an H200, 9.8-10.2 s/gen, checkpoint 90 in results/gpu_run/g28;
+#     selection 17.976 (generation 71): its champion carries to 137 % (1.55x) and 179 %, 95.2 /
+#     20.3 steps at 10 / 50 % noise, walks +0.1 m/s at 0.314; 10 of its last 100 carry 170 %
+#     (G26: 1 at 168 %), none 200 % (results/probes/pop_load_screen_g28.json)
+#   L=450 RUN=g29 bash results/gpu_run/next_chunk.sh    # G29: the staircase's next step, G28 at
+#     185 % from G28's committed population (--init results/gpu_run/g28: checkpoint 90 as it
+#     was, not copies of its champion); take it once about half of G28's members walk its 170 %
+#     heavy trials forward in full (trial_spread.py's "up full (fwd)"), else resume G28
 # EVAL=1 first runs load.py, velocity.py (10 x 20 s) and noise.py on $D/champion.npz (about 180 s
 # on an H100) and packs them as $OUT/${RUN}_eval.tgz (experiments/gpu_eval.sh); L=0 then skips
 # the chunk. Session 37 chained the tests into a chunk's command without packing them, and lost
@@ -184,6 +192,8 @@ case ${RUN:?set RUN to one of: $RUNS} in
        X="--generations 200 --seed 27 --init results/probes/climb58.npz $G25 $H27" ;;
   g28) A=$A0
        X="--generations 200 --seed 28 --init results/probes/climb58.npz $G25 $H27 --heavy-load-pct 170" ;;
+  g29) A=$A0
+       X="--generations 200 --seed 29 --init results/gpu_run/g28 $G25 $H27 --heavy-load-pct 185" ;;
   *) echo "next_chunk.sh: RUN must be one of: $RUNS; got '$RUN'" >&2; exit 2 ;;
 esac
 D=${RUN_DIR:-runs/$RUN}
