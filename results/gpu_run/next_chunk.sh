@@ -133,8 +133,9 @@
 #     (G26: 1 at 168 %), none 200 % (results/probes/pop_load_screen_g28.json)
 #   L=450 RUN=g29 bash results/gpu_run/next_chunk.sh    # G29: the staircase's next step, G28 at
 #     185 % from G28's committed population (--init results/gpu_run/g28: checkpoint 90 as it
-#     was, not copies of its champion); take it once about half of G28's members walk its 170 %
-#     heavy trials forward in full (trial_spread.py's "up full (fwd)"), else resume G28
+#     was, not copies of its champion; session 49: on G28's selection keys at 170 / 185 / 200 %
+#     its members' heavy walks last 18.3 / 13.2 / 10.2 s forward and their scores spread by sd
+#     10.1 / 9.3 / 7.9, as widely as light trials' 8-9, so the next step still ranks them)
 # EVAL=1 first runs load.py, velocity.py (10 x 20 s) and noise.py on $D/champion.npz (about 180 s
 # on an H100) and packs them as $OUT/${RUN}_eval.tgz (experiments/gpu_eval.sh); L=0 then skips
 # the chunk. Session 37 chained the tests into a chunk's command without packing them, and lost
