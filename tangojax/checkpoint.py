@@ -210,4 +210,3 @@ def restore_population(directory) -> tuple[int, np.ndarray]:
     cfg = ga.GAConfig(**{**born, **saved})
     state = restore_latest(directory, cfg)
     return int(state.generation), np.asarray(state.genomes)
-
