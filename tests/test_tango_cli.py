@@ -582,8 +582,10 @@ def test_biped_bad_init_file_or_speed_range_is_refused(tango, tmp_path, capsys):
 
     genes = np.linspace(0.1, 0.9, genome.handset().size).astype(np.float32)
     genome.save(str(tmp_path / "seed.npz"), genes)
-    seed = tango._seed_genome(argparse.Namespace(init=str(tmp_path / "seed.npz")))
+    args = argparse.Namespace(init=str(tmp_path / "seed.npz"))
+    seed, what = tango._start_from(args, None, genes.size)  # cfg: only a run folder needs it
     np.testing.assert_array_equal(seed, genes)  # the file's genes seed the population
+    assert what == args.init
 
 
 def test_biped_without_tangojax_fitness_is_a_one_line_error(tango, tmp_path, monkeypatch, capsys):
