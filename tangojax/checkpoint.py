@@ -104,6 +104,13 @@ def read_metadata(directory) -> dict:
         return _read_info(mngr, step)["run"]
 
 
+def _saved_config(info: dict) -> dict:
+    """The GAConfig a checkpoint was written under, as JSON. A field added after it was
+    written reads as its default there: the run had that behaviour (e.g. mutation_gene_prob
+    = 1, every gene mutated)."""
+    return {**config_dict(ga.GAConfig()), **info["config"]}
+
+
 def _first_difference(saved: dict, now: dict) -> str | None:
     for key in list(now) + [k for k in saved if k not in now]:
         if saved.get(key) != now.get(key):
@@ -133,10 +140,7 @@ def check_compatible(
     with _manager(directory, create=False) as mngr:
         info = _read_info(mngr, step)
     now = config_dict(cfg)
-    # A GAConfig field added after a checkpoint was written reads as its default there: the
-    # run had that behaviour (e.g. mutation_gene_prob = 1, every gene mutated).
-    born = config_dict(ga.GAConfig())  # every field at its default, in the same JSON form
-    saved_cfg = {**{k: v for k, v in born.items() if k not in info["config"]}, **info["config"]}
+    saved_cfg = _saved_config(info)
     field = _first_difference(saved_cfg, now)
     if field is not None:
         raise CheckpointError(
@@ -205,8 +209,6 @@ def restore_population(directory) -> tuple[int, np.ndarray]:
     if step is None:
         raise CheckpointError(f"no checkpoint found in {directory}")
     with _manager(directory, create=False) as mngr:
-        saved = _read_info(mngr, step)["config"]
-    born = config_dict(ga.GAConfig())  # fields added after the checkpoint: their defaults
-    cfg = ga.GAConfig(**{**born, **saved})
+        cfg = ga.GAConfig(**_saved_config(_read_info(mngr, step)))
     state = restore_latest(directory, cfg)
     return int(state.generation), np.asarray(state.genomes)
