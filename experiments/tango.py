@@ -352,7 +352,7 @@ def build_parser() -> argparse.ArgumentParser:
         type=_float_in(0.0, math.inf),
         default=None,
         help="biped: with --heavy-trials, the load they carry in %% of the body's mass, one "
-        "step of a staircase of runs (each --init from the last champion) that raises it "
+        "step of a staircase of runs (each --init from the last run's folder) that raises it "
         "towards Fig. 6's 200 while the other trials keep drawing from U[0, --max-load-pct] "
         "(default 0: --max-load-pct)",
     )
@@ -755,13 +755,6 @@ def _problem(args, mesh=None):
         field = next((f for f in EVAL_FLAGS if str(e).startswith(f + " ")), None)
         flag = EVAL_FLAGS.get(field, "--trials/--episode-seconds")
         raise UsageError(f"argument {flag}: {e}") from None
-    if args.init != "random" and not Path(args.init).is_dir():  # a run folder: _start_from
-        from tangojax import genome
-
-        try:
-            genome.load(args.init)  # one line naming the fault: missing file, wrong length, …
-        except ValueError as e:
-            raise UsageError(f"argument --init: {e}") from None
     eval_dict = problems.eval_config_dict(eval_cfg)
     meta["num_genes"] = num_genes
     meta.update({f"eval.{k}": v for k, v in eval_dict.items()})
@@ -988,7 +981,10 @@ def _start_from(args, cfg, num_genes):
     if not Path(args.init).is_dir():
         from tangojax import genome
 
-        return genome.load(args.init)[0], args.init
+        try:  # one line naming the fault: missing file, wrong length, …
+            return genome.load(args.init)[0], args.init
+        except ValueError as e:
+            raise UsageError(f"argument --init: {e}") from None
     from tangojax import checkpoint, evolve
 
     try:
