@@ -9,9 +9,13 @@ Each step walks the genome and every single-gene nudge of ±D (experiments/varia
 (default ±0.1, ±0.2, ±0.3 m/s and 0) and a forward push of --load-velocity with each of
 --loads % of the body's own mass on its torso (as experiments/load.py). A walk scores the
 fraction of --seconds it stays up; a variant scores the mean over conditions of its worst trial
-(higher is better). The best nudge is kept if it beats the current genome's score and makes no
-unloaded speed's worst trial shorter; else the search stops. --seed picks the trial keys: keep it
-apart from the test scripts' (velocity.py, load.py: seed 0) so the tests stay unseen.
+(higher is better). With --speed-tolerance F an unloaded walk pushed at v ≠ 0 also has to walk
+its speed: its fraction up is multiplied by min(1, F·|v| / |actual − v|), actual = hip
+displacement / time walked (velocity.py's measure), so it counts in full within F of the target
+(#10's velocity test: F = 0.3) and at half at twice that error. The best nudge is kept if it
+beats the current genome's score and makes no unloaded speed's worst trial shorter; else the
+search stops. --seed picks the trial keys: keep it apart from the test scripts' (velocity.py,
+load.py: seed 0) so the tests stay unseen.
 
 Writes to --out after every kept step (atomically): genome.npz (the current genome, its walk
 settings recorded as tango.py records them) and climb.json (every step: gene, from → to, score,
@@ -61,11 +65,30 @@ def conditions(velocities, loads_pct, load_velocity) -> tuple[list, list]:
     return v, [0.0] * len(velocities) + [float(x) for x in loads_pct]
 
 
-def scores(up_s, seconds: float, n_speeds: int):
-    """(variants,) mean over conditions of the worst trial's fraction up, and (variants, speeds)
-    the unloaded speeds' worst trial in s; `up_s` (variant, condition, trial)."""
-    worst = up_s.min(axis=2)
-    return (worst / seconds).mean(axis=1), worst[:, :n_speeds]
+def speed_accuracy(mean_v_m_s, velocities, n_speeds: int, tolerance: float | None):
+    """(variant, condition, trial) factor in (0, 1] on each walk's fraction up: min(1, F·|v| /
+    |actual − v|) for the first `n_speeds` conditions (the unloaded pushes) with v ≠ 0, else 1;
+    all 1 without a `tolerance` F. `mean_v_m_s` (variant, condition, trial) signed m/s."""
+    import numpy as np
+
+    mean_v = np.asarray(mean_v_m_s, float)
+    out = np.ones_like(mean_v)
+    if tolerance is None:
+        return out
+    v = np.asarray(velocities, float)[:n_speeds]
+    band = tolerance * np.abs(v)[None, :, None]  # m/s
+    err = np.abs(mean_v[:, :n_speeds] - v[None, :, None])
+    acc = np.minimum(1.0, band / np.maximum(err, 1e-9))
+    out[:, :n_speeds] = np.where(band > 0, acc, 1.0)
+    return out
+
+
+def scores(up_s, seconds: float, n_speeds: int, accuracy=None):
+    """(variants,) mean over conditions of the worst trial's fraction up (times its
+    `speed_accuracy`, if given), and (variants, speeds) the unloaded speeds' worst trial in s;
+    `up_s` and `accuracy` (variant, condition, trial)."""
+    frac = up_s / seconds if accuracy is None else up_s / seconds * accuracy
+    return frac.min(axis=2).mean(axis=1), up_s.min(axis=2)[:, :n_speeds]
 
 
 def torque_per_m(torque_nms, distance_m):
@@ -157,6 +180,14 @@ def stacks(current, nudges, ranked, most: int) -> tuple[list, list]:
     return picked, rows
 
 
+def speed_record(mean_v_m_s, row: int, tolerance: float | None) -> dict:
+    """climb.json's speed field of one row: each condition's mean actual m/s over its trials;
+    {} without --speed-tolerance."""
+    if tolerance is None:
+        return {}
+    return {"mean_velocity_m_s": [float(x) for x in mean_v_m_s[row].mean(axis=1)]}
+
+
 def torque_record(per_m, row: int) -> dict:
     """climb.json's torque fields of one row of `per_m` (rows, 0 % / P %); {} without it."""
     if per_m is None:
@@ -208,12 +239,17 @@ def main(argv=None) -> int:
                    help="climb toward a lower torque ratio, P %% against 0 %% load")  # fmt: skip
     p.add_argument("--combine", type=positive_int, default=1, metavar="K",
                    help="with --torque-load: also try the best K nudges together (1)")  # fmt: skip
+    p.add_argument("--speed-tolerance", type=positive_float, default=None, metavar="F",
+                   help="unloaded walks also score their speed: in full within F·|v| of the "
+                        "target v (0.3 is #10's velocity test)")  # fmt: skip
     add_walk_flags(p)
     args = p.parse_args(argv)
     if args.combine > 1 and args.torque_load is None:
         fail(PROG, "argument --combine: needs --torque-load")
     if args.nudge >= 1:
         fail(PROG, f"argument --nudge: must be in (0, 1), got {args.nudge:g}")
+    if args.speed_tolerance is not None and args.torque_load is not None:
+        fail(PROG, "argument --speed-tolerance: not with --torque-load (it ranks by torque ratio)")
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         fail(PROG, f"argument --out: {out} exists and is not a folder")
@@ -261,7 +297,8 @@ def main(argv=None) -> int:
         b = batches.setdefault(len(rows), batch(len(rows)))
         res, _ = jax.device_get(run(make(genes, *b)))
         return tuple(np.asarray(x).reshape(len(rows), c, k) for x in
-                     (res.seconds_walked, res.torque_integral_nms, res.distance_m))  # fmt: skip
+                     (res.seconds_walked, res.torque_integral_nms, res.distance_m,
+                      res.mean_velocity_m_s))  # fmt: skip
 
     def torque_of(torque, dist):
         per_m = torque_per_m(torque, dist)[:, [i0, i1]]  # (rows, 0 % / P %)
@@ -270,7 +307,8 @@ def main(argv=None) -> int:
     names = genome.gene_names()
     log = {"genome": args.genome, "velocities_m_s": v, "loads_pct": loads,
            "seconds": args.seconds, "trials": k, "seed": args.seed, "nudge": args.nudge,
-           "torque_load_pct": tq, "command": " ".join(sys.argv), "steps": []}  # fmt: skip
+           "torque_load_pct": tq, "speed_tolerance": args.speed_tolerance,
+           "command": " ".join(sys.argv), "steps": []}  # fmt: skip
     current = np.asarray(g0, np.float32)
     print(genome.describe(settings))
     print("conditions: " + " ".join(f"{a:+.2f}@{b:g}%" for a, b in zip(v, loads, strict=True)))
@@ -278,15 +316,20 @@ def main(argv=None) -> int:
         t0 = time.perf_counter()
         nudges, rows = nudge_rows(current, args.nudge)
         rows = [current] + rows + [current] * (n - 1 - len(rows))
-        up, torque, dist = walk(rows)
-        score, speeds = scores(up, args.seconds, len(args.velocities))
+        up, torque, dist, mean_v = walk(rows)
+        acc = speed_accuracy(mean_v, v, len(args.velocities), args.speed_tolerance)
+        score, speeds = scores(up, args.seconds, len(args.velocities), acc)
         per_m, ratio = (None, None) if tq is None else torque_of(torque, dist)
         if step == 0:
             log["start"] = {"score": float(score[0]), "worst_up_s": up[0].min(axis=1).tolist(),
+                            **speed_record(mean_v, 0, args.speed_tolerance),
                             **torque_record(per_m, 0)}  # fmt: skip
             start_unloaded = None if tq is None else float(per_m[0, 0])
         extra = "" if tq is None else (f", ratio {ratio[0]:.4f} ({per_m[0, 0]:.1f} → "
                                        f"{per_m[0, 1]:.1f} N·m·s/m)")  # fmt: skip
+        if args.speed_tolerance is not None:
+            walked = mean_v[0, : len(args.velocities)].mean(axis=1)  # m/s per unloaded push
+            extra += ", m/s " + " ".join(f"{x:+.3f}" for x in walked)
         print(f"step {step}: score {score[0]:.4f}{extra}, worst up s "
               f"{' '.join(f'{x:5.2f}' for x in up[0].min(axis=1))} "
               f"({time.perf_counter() - t0:.0f} s)", flush=True)  # fmt: skip
@@ -306,7 +349,7 @@ def main(argv=None) -> int:
         picked, combos = stacks(current, nudges, ranked, args.combine)
         if combos:  # the best m nudges together, m = 2…K: keep the lowest ratio that may be kept
             pad = [current] * (args.combine - 1 - len(combos))
-            up2, torque2, dist2 = walk([current, *combos, *pad])
+            up2, torque2, dist2, _ = walk([current, *combos, *pad])
             per_m2, ratio2 = torque_of(torque2, dist2)
             best = choose_torque(up2.min(axis=2), ratio2, per_m2, start_unloaded, len(combos), 0)
             print("  together: " + " ".join(f"{m + 2}:{x:.4f}" for m, x in
@@ -322,6 +365,7 @@ def main(argv=None) -> int:
             changes.append({"gene": names[i], "index": i, "step": d, "from": before, "to": after})
         current = np.asarray(new, np.float32)
         rec = {"score": float(score[r]), "worst_up_s": up[r].min(axis=1).tolist(),
+               **speed_record(mean_v, r, args.speed_tolerance),
                **torque_record(per_m, r)}  # fmt: skip
         log["steps"].append(changes[0] | rec if len(changes) == 1 else {"genes": changes} | rec)
         tail = f", score {score[r]:.4f}" + ("" if tq is None else f", ratio {ratio[r]:.4f}")

@@ -224,11 +224,37 @@ def test_climb_keeps_the_best_nudge_that_loses_no_speed(capsys):
         (["--trials", "0"], "--trials"),
         (["--torque-load", "-5"], "--torque-load"),
         (["--combine", "3"], "--combine"),
+        (["--speed-tolerance", "0"], "--speed-tolerance"),
+        (["--speed-tolerance", "0.3", "--torque-load", "200"], "--speed-tolerance"),
     ):
         with pytest.raises(SystemExit) as e:
             climb.main(["--genome", "handset", "--out", "/nonexistent/x", *bad])
         assert e.value.code == 2
         one_line_error(capsys, flag)
+
+
+def test_climb_speed_tolerance_scores_the_unloaded_speeds_only():
+    import numpy as np
+
+    v = [-0.2, 0.0, 0.1, 0.25]  # three unloaded pushes, then one loaded walk
+    # (variant, condition, trial) signed mean m/s of walks up the whole 4 s
+    mean_v = np.array([
+        [[-0.2, -0.25], [0.05, 0.0], [0.19, 0.13], [0.6, 0.6]],  # +0.1 walked at 0.19: 0.03/0.09
+        [[-0.2, -0.26], [0.0, 0.0], [0.10, 0.07], [0.0, 0.0]],  # inside every band
+    ])  # fmt: skip
+    acc = climb.speed_accuracy(mean_v, v, 3, 0.3)
+    np.testing.assert_allclose(acc[0], [[1, 1], [1, 1], [0.03 / 0.09, 1], [1, 1]])  # v = 0: no band
+    np.testing.assert_allclose(acc[1], 1.0)  # -0.26 is 0.06 off -0.2: on the band's edge
+    np.testing.assert_array_equal(climb.speed_accuracy(mean_v, v, 3, None), 1.0)
+    up = np.full((2, 4, 2), 4.0)
+    score, speeds = climb.scores(up, 4.0, 3, acc)
+    np.testing.assert_allclose(score, [(1 + 1 + 1 / 3 + 1) / 4, 1.0])
+    np.testing.assert_array_equal(speeds, 4.0)  # the no-shorter rule still reads seconds up
+    assert climb.choose(score, speeds, 1) == 0  # the accurate walker is kept
+    assert climb.speed_record(mean_v, 0, 0.3) == {
+        "mean_velocity_m_s": pytest.approx([-0.225, 0.025, 0.16, 0.6])
+    }
+    assert climb.speed_record(mean_v, 0, None) == {}
 
 
 def test_climb_torque_mode_lowers_the_ratio_only_by_the_loaded_torque():
