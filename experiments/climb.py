@@ -11,8 +11,8 @@ Each step walks the genome and every single-gene nudge of ±D (experiments/varia
 fraction of --seconds it stays up; a variant scores the mean over conditions of its worst trial
 (higher is better). With --speed-tolerance F an unloaded walk pushed at v ≠ 0 also has to walk
 its speed: its fraction up is multiplied by min(1, F·|v| / |actual − v|), actual = hip
-displacement / time walked (velocity.py's measure), so it counts in full within F of the target
-(#10's velocity test: F = 0.3) and at half at twice that error. The best nudge is kept if it
+displacement / time walked (velocity.py's measure), so it counts in full within F·|v| of the
+target (#10's velocity test: F = 0.3) and at half at twice that error. The best nudge is kept if it
 beats the current genome's score and makes no unloaded speed's worst trial shorter; else the
 search stops. --seed picks the trial keys: keep it apart from the test scripts' (velocity.py,
 load.py: seed 0) so the tests stay unseen.
